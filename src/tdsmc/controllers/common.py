@@ -1,0 +1,127 @@
+"""Shared pieces of every control law: signed powers, the P(.) gain, Theorem 1's fixed-time term.
+
+Everything here is a scalar compiled kernel (``tdsmc._jit.njit``); the control laws in the sibling
+modules compose them joint by joint. Notation follows section 2.1 of the paper:
+``[y]^a = |y|^a sign(y)`` (:func:`spow`) and ``|y|^a`` (``abs(y) ** a``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import njit
+
+
+@njit
+def sgn(x):
+    """sign(x) with sign(0) = 0 (section 2.1)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit
+def spow(x, a):
+    """Signed power [x]^a = |x|^a sign(x) (section 2.1); [0]^a = 0 for a > 0."""
+    if x > 0.0:
+        return x**a
+    if x < 0.0:
+        return -((-x) ** a)
+    return 0.0
+
+
+@njit
+def switched_exponent_up(x, l_up):
+    """n = l^sign(|x| - 1) for l > 1 (Theorem 1's n1, eqs. 31, 47, 52's n3, n5, n7).
+
+    l for |x| > 1, 1/l for |x| < 1 and 1 at |x| = 1, so |x|^n is continuous across |x| = 1.
+    """
+    ax = abs(x)
+    if ax > 1.0:
+        return l_up
+    if ax < 1.0:
+        return 1.0 / l_up
+    return 1.0
+
+
+@njit
+def switched_exponent_down(x, l_down):
+    """n = l^sign(1 - |x|) for 0.5 < l < 1 (Theorem 1's n2; n4, n6, n8): 1/l outside, l inside."""
+    ax = abs(x)
+    if ax > 1.0:
+        return 1.0 / l_down
+    if ax < 1.0:
+        return l_down
+    return 1.0
+
+
+@njit
+def p_gain(x, a, r, h):
+    """P(x) = a + (1 - a) / (1 + r |x|^h) of Theorem 1 (eq. 5), 0 < a <= P(x) <= 1."""
+    return a + (1.0 - a) / (1.0 + r * abs(x) ** h)
+
+
+@njit
+def p_gain_slope(x, a, r, h):
+    """dP/dx = (a - 1) r h |x|^(h-1) sign(x) / (1 + r |x|^h)^2 (the P-dot after eq. 51, per unit x-dot)."""
+    ax = abs(x)
+    den = 1.0 + r * ax**h
+    return (a - 1.0) * r * h * spow(x, h - 1.0) / (den * den)
+
+
+@njit
+def ft_term(x, m_up, m_down, l_up, l_down, a, r, h):
+    """Theorem 1's fixed-time term P(x)^-1 (m1 [x]^n1 + m2 [x]^n2) (eq. 5).
+
+    With (m3, m4, l3, l4, a1, r1, h1) it is the auxiliary system's term of eq. (31); with
+    (m5, m6, l5, l6, a2, r2, h2) the NFTSM surface's term of eq. (47); with (m7, m8, l7, l8,
+    a3, r3, h3) the reaching law's term of eq. (52).
+    """
+    n1 = switched_exponent_up(x, l_up)
+    n2 = switched_exponent_down(x, l_down)
+    return (m_up * spow(x, n1) + m_down * spow(x, n2)) / p_gain(x, a, r, h)
+
+
+@njit
+def model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out):
+    """tau = J0 (qdd_d - X) + V0 qd + G0 - J0 v, the common form of eqs. (60), (63), (69).
+
+    ``M0`` is the nominal inertia J0, ``h0 = V0 qd + G0`` the nominal bias, ``x_eq`` the
+    law-specific cancelling term (M of eq. 61, P of eq. 64, Pi of eq. 70) and ``v`` the reaching
+    term (kappa1 sign(s) + kappa2 s, or the super-twisting term of eq. 69). Writes ``tau_out``.
+    """
+    n = h0.shape[0]
+    for i in range(n):
+        acc = h0[i]
+        for j in range(n):
+            acc += M0[i, j] * (qdd_ref[j] - x_eq[j] - v[j])
+        tau_out[i] = acc
+
+
+@njit
+def saturate(tau, tau_max, out):
+    """tau_SAT of eq. (33) with symmetric limits tau_min = -tau_max."""
+    for i in range(tau.shape[0]):
+        out[i] = min(max(tau[i], -tau_max[i]), tau_max[i])
+
+
+@njit
+def x_log_abs(x):
+    """x ln|x| with its continuous extension 0 at x = 0 (eq. 70's last term)."""
+    if x == 0.0:
+        return 0.0
+    return x * math.log(abs(x))
+
+
+def as_joint_vector(value, n_dof: int, name: str) -> np.ndarray:
+    """Broadcast a scalar or per-joint sequence to a float64 vector of length ``n_dof``."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(n_dof, float(arr))
+    if arr.shape != (n_dof,):
+        raise ValueError(f"{name}: got {len(arr)} values; expected 1 or n_dof = {n_dof}")
+    return arr.copy()

@@ -1,0 +1,53 @@
+"""Computed-torque reference controller (not in the paper): exact rigid-body model plus PD.
+
+    tau = M(q) (qdd_d - Kp e - Kd e') + C(q, qd) qd + G(q)
+
+Friction and disturbance stay unknown to it, as to every controller. The simulator hands it the
+true model (scale 1), whatever the scenario's nominal-model uncertainty; it exists to exercise
+the loop and as a yardstick.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from .._jit import njit
+from .base import ControllerParams, PerJoint
+from .common import model_based_torque
+
+V_KP, V_KD = range(2)
+
+
+class CTCParams(ControllerParams):
+    """Computed torque: ``Kp`` (1/s^2) and ``Kd`` (1/s); default critically damped at 20 rad/s."""
+
+    name: ClassVar[str] = "ctc"
+    kernel_id: ClassVar[int] = 0
+    uses_model: ClassVar[bool] = True
+    internals: ClassVar[tuple[str, ...]] = ()
+
+    Kp: PerJoint = 400.0
+    Kd: PerJoint = 40.0
+
+    def pack(self, n_dof, sample_time, tau_max):
+        return np.concatenate([self.vec("Kp", n_dof), self.vec("Kd", n_dof)])
+
+    def state_size(self, n_dof):
+        return 1
+
+
+@njit
+def ctc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
+    """One sample of computed torque."""
+    n = q.shape[0]
+    x_eq = np.empty(n)
+    v = np.zeros(n)
+    for i in range(n):
+        x_eq[i] = p[V_KP * n + i] * (q[i] - q_ref[i]) + p[V_KD * n + i] * (qd[i] - qd_ref[i])
+    model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out)
+    state[0] += 1.0
+
+
+CTCParams.kernel = staticmethod(ctc_kernel)

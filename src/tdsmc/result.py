@@ -1,0 +1,142 @@
+"""The result object of a simulation (python-control style): arrays, internals, status, metrics."""
+
+from __future__ import annotations
+
+import io as _io
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as _m
+from .io import atomic_write_bytes
+
+ARRAY_FIELDS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau_applied")
+
+
+@dataclass(eq=False)
+class Result:
+    """One closed-loop run. Arrays are time-major ``(n_samples, n_dof)`` at the sampling period.
+
+    ``q, qd`` are the plant state at each sample ``t_k``, ``tau_cmd`` the controller's output and
+    ``tau_applied`` the saturated torque held over ``[t_k, t_k+1)``. ``internals`` holds the
+    controller's own signals (``S``, ``gamma``, ``W_hat``, ``Psi`` for the proposed law; ``s`` for
+    the baselines). ``status`` is ``"ok"`` when the run completed; otherwise ``"nonfinite"`` or
+    ``"diverged"`` with ``t_stop`` the time it happened, and the arrays end before it.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    tau_cmd: np.ndarray
+    tau_applied: np.ndarray
+    internals: dict[str, np.ndarray] = field(default_factory=dict)
+    status: str = "ok"
+    message: str = ""
+    t_stop: float | None = None
+    controller: str = ""
+    controller_params: dict = field(default_factory=dict)
+    plant: str = "closed-form"
+    scenario_toml: str = ""
+    wall_time_s: float = float("nan")
+    meta: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- derived quantities
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking error q - q_ref (rad)."""
+        return self.q - self.q_ref
+
+    @property
+    def ed(self) -> np.ndarray:
+        return self.qd - self.qd_ref
+
+    @cached_property
+    def scenario(self):
+        import tomllib
+
+        from .scenario import Scenario
+
+        return Scenario.from_dict(tomllib.loads(self.scenario_toml))
+
+    @property
+    def rmse_window(self) -> tuple[float, float]:
+        w = self.scenario.metrics.rmse_window_s
+        return float(w[0]), float(w[1])
+
+    @property
+    def rmse(self) -> np.ndarray:
+        """RMSE per joint over the scenario's window (the paper's Table 2)."""
+        return _m.rmse(self.t, self.e, *self.rmse_window)
+
+    @property
+    def convergence_time(self) -> np.ndarray:
+        return _m.convergence_time(self.t, self.e, self.scenario.metrics.convergence_tol_rad)
+
+    def metrics(self) -> dict:
+        """Every measure of :mod:`tdsmc.metrics`, per joint, plus status and wall time."""
+        t0, t1 = self.rmse_window
+        sc = self.scenario
+        out = {
+            "status": self.status,
+            "message": self.message,
+            "t_stop": self.t_stop,
+            "controller": self.controller,
+            "plant": self.plant,
+            "rmse": _m.rmse(self.t, self.e, t0, t1),
+            "rmse_window_s": [t0, t1],
+            "max_abs_error": _m.max_abs_error(self.t, self.e, t0, t1),
+            "convergence_time_s": _m.convergence_time(
+                self.t, self.e, sc.metrics.convergence_tol_rad
+            ),
+            "convergence_tol_rad": sc.metrics.convergence_tol_rad,
+            "chattering": _m.chattering(
+                self.t, self.tau_applied, t0, t1, sc.metrics.chattering_cutoff_hz
+            ),
+            "chattering_cutoff_hz": sc.metrics.chattering_cutoff_hz,
+            "total_variation_rate": _m.total_variation_rate(self.t, self.tau_applied, t0, t1),
+            "energy": _m.energy(self.t, self.tau_applied),
+            "saturation_share": _m.saturation_share(self.tau_cmd, sc.tau_max_array()),
+            "wall_time_s": self.wall_time_s,
+        }
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
+
+    # ---------------------------------------------------------------- persistence
+    def save(self, path) -> Path:
+        """Write an ``.npz`` with every array and a JSON ``meta`` record, atomically."""
+        arrays = {k: getattr(self, k) for k in ARRAY_FIELDS}
+        for k, v in self.internals.items():
+            arrays[f"internal_{k}"] = v
+        meta = {
+            "status": self.status,
+            "message": self.message,
+            "t_stop": self.t_stop,
+            "controller": self.controller,
+            "controller_params": self.controller_params,
+            "plant": self.plant,
+            "scenario_toml": self.scenario_toml,
+            "wall_time_s": self.wall_time_s,
+            "internals": list(self.internals),
+            "meta": self.meta,
+        }
+        arrays["meta"] = np.array(json.dumps(meta))
+        buf = _io.BytesIO()
+        np.savez(buf, **arrays)
+        return atomic_write_bytes(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path) -> Result:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {k: z[k] for k in ARRAY_FIELDS}
+            internals = {k: z[f"internal_{k}"] for k in meta.pop("internals")}
+        return cls(**arrays, internals=internals, **meta)
