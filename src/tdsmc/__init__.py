@@ -1,0 +1,36 @@
+"""tdsmc: time-delay nonsingular fast terminal sliding mode control for robot manipulators.
+
+Quick use::
+
+    import tdsmc
+    sc = tdsmc.load_scenario("paper")
+    res = tdsmc.simulate(sc, "proposed")      # or a tdsmc.ProposedParams(...) object
+    res.rmse, res.status, res.save("run.npz")
+"""
+
+__version__ = "0.1.0"
+
+from . import _jit  # noqa: F401  (configures numba's cache before any kernel compiles)
+from .controllers import (
+    CTCParams,
+    GNTSMCParams,
+    NFTSMCParams,
+    NTSMCParams,
+    ProposedParams,
+)
+from .result import Result
+from .scenario import Scenario, ScenarioError, load_scenario
+from .sim import simulate
+
+__all__ = [
+    "CTCParams",
+    "GNTSMCParams",
+    "NFTSMCParams",
+    "NTSMCParams",
+    "ProposedParams",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "simulate",
+]
