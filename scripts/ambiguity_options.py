@@ -1,6 +1,6 @@
 """Measure how each alternative reading of docs/ambiguities.md changes the paper scenario's RMSE.
 
-    python scripts/ambiguity_options.py
+python scripts/ambiguity_options.py
 """
 
 from __future__ import annotations

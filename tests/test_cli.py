@@ -28,7 +28,9 @@ def test_simulate_writes_three_files(tmp_path):
     short = Scenario().with_overrides({"time.duration_s": 0.5, "metrics.rmse_window_s": [0.2, 0.5]})
     sc.write_text(short.to_toml())
     out = tmp_path / "run"
-    r = runner.invoke(app, ["simulate", "--controller", "ctc", "--scenario", str(sc), "--out", str(out)])
+    r = runner.invoke(
+        app, ["simulate", "--controller", "ctc", "--scenario", str(sc), "--out", str(out)]
+    )
     assert r.exit_code == 0, r.output
     for f in ("result.npz", "metrics.json", "overview.png", "scenario.toml", "run.json"):
         assert (out / f).stat().st_size > 0, f

@@ -11,7 +11,10 @@ def test_tde_condition_along_path():
     robot = sc.robot_model()
     Jbar = np.diag(ProposedParams().J_bar)
     ref = make_reference(sc)
-    norms = [np.linalg.norm(np.eye(3) - np.linalg.solve(robot.mass_matrix(q), Jbar), 2) for q in ref.q[::20]]
+    norms = [
+        np.linalg.norm(np.eye(3) - np.linalg.solve(robot.mass_matrix(q), Jbar), 2)
+        for q in ref.q[::20]
+    ]
     # fara_at2.md: "about 0.91 at most"
     assert max(norms) < 1.0
     assert abs(max(norms) - 0.91) < 0.01

@@ -63,7 +63,9 @@ def test_zero_order_hold_matches_manual_loop(short):
         np.testing.assert_array_equal(tau, r.tau_cmd[k])
         tau_app = np.clip(tau, -sc.tau_max_array(), sc.tau_max_array())
         for j in range(sc.time.substeps):
-            q, qd = rk4_step(k * 1e-3 + j * h, q, qd, tau_app, h, robot.rp, vis, cou, dj, da, dw, dp)
+            q, qd = rk4_step(
+                k * 1e-3 + j * h, q, qd, tau_app, h, robot.rp, vis, cou, dj, da, dw, dp
+            )
 
 
 def test_bit_identical_reruns(short):

@@ -20,7 +20,7 @@ from .controllers import (
 )
 from .result import Result
 from .scenario import Scenario, ScenarioError, load_scenario
-from .sim import simulate
+from .sim import simulate, simulate_many
 
 __all__ = [
     "CTCParams",
@@ -33,4 +33,5 @@ __all__ = [
     "ScenarioError",
     "load_scenario",
     "simulate",
+    "simulate_many",
 ]

@@ -54,5 +54,20 @@ _configure()
 
 import numba  # noqa: E402
 
-#: Decorator used for every compiled kernel: nopython, cached, no fastmath (bit-reproducible).
-njit = numba.njit(cache=True, nogil=True)
+#: Decorator used for every compiled kernel: nopython, cached, GIL released, no fastmath
+#: (bit-reproducible), and numpy's error model: a float division by zero gives inf/nan (IEEE
+#: 754, which the simulator reports as a "nonfinite" status) instead of raising
+#: ZeroDivisionError. Results are unchanged for every finite division; the point is speed:
+#: without a possible exception on every division, LLVM inlines the small kernels into their
+#: callers and removes the reference-count updates of the array arguments, which otherwise cost
+#: more than a third of the closed loop's time (docs/performance.md).
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+#: The same, for the functions of the hot loop that take arrays: the dispatch on the controller,
+#: the controller kernels, the nominal model, the RK4 substep driver. Numba inlines them into
+#: their callers itself (``inline="always"``), so that the arrays cross no call boundary: each
+#: crossing costs an atomic reference-count increment and decrement per array argument, which
+#: LLVM cannot remove across a call it does not inline. Each call site compiles its own copy
+#: (a kernel is compiled once inlined in the closed loop and once on its own for
+#: ``make_step``), so this is kept to functions with one or two call sites.
+njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -98,19 +98,48 @@ def reproduce(
     out: Path = typer.Option(Path("tdsmc-reproduce"), "--out", "-o", help="Output directory."),
     plant: PlantChoice = typer.Option(PlantChoice.both, "--plant", help="Plant(s) to run."),
     scenario: str = typer.Option("paper", "--scenario", "-s", help="Scenario name or TOML path."),
+    progress: bool = typer.Option(
+        True, "--progress/--no-progress", help="Progress display (only on a terminal)."
+    ),
+    workers: int = typer.Option(
+        None, "--workers", help="Processes rendering figures (default: one per CPU, at most 4)."
+    ),
 ) -> None:
-    """Run section 4 of the paper for the four controllers and write a self-contained report
-    (report.html with embedded figures, PNG/PDF figures, CSV tables, summary.json)."""
+    """Run section 4 of the paper (and Remark 1) for NTSMC, NFTSMC, GNTSMC and the proposed
+    controller and write a self-contained report to OUT: report.html (figures embedded),
+    figures/*.png and *.pdf, tables/*.csv, summary.json, scenario.toml and run.json."""
     from .report import reproduce as _reproduce
     from .scenario import ScenarioError, load_scenario
 
     try:
         sc = load_scenario(scenario)
-    except ScenarioError as e:
+        if workers is not None and workers < 1:
+            raise ValueError(f"--workers: got {workers}; expected an integer >= 1")
+    except (ScenarioError, ValueError) as e:
         _fail(str(e))
     plants = ("closed-form", "mujoco") if plant == PlantChoice.both else (plant.value,)
-    summary = _reproduce(sc, out, plants=plants)
-    typer.echo(f"wrote {out / 'report.html'} ({summary['wall_time_s']:.1f} s)")
+    summary = _reproduce(sc, out, plants=plants, progress=progress, workers=workers)
+    w0, w1 = summary["rmse_window_s"]
+    typer.echo(
+        f"RMSE [rad] over {w0:g}-{w1:g} s ({summary['primary_plant']} plant; paper's Table 2):"
+    )
+    for c, vals in summary["rmse"].items():
+        ours = "  ".join(f"{v:.3e}" if v is not None else "   n/a   " for v in vals)
+        paper = "  ".join(f"{v:.3e}" for v in summary["paper_rmse"][c])
+        typer.echo(f"  {c:<9} {ours}   (paper {paper})")
+    t = summary["timing_s"]
+    typer.echo(
+        f"wrote {out / 'report.html'} in {summary['wall_time_s']:.1f} s "
+        f"(simulation {t['simulation_s']:.1f} s, figures {t['figures_s']:.1f} s)"
+    )
+    failed = [
+        f"{c}/{p}: {s}" for c, d in summary["status"].items() for p, s in d.items() if s != "ok"
+    ]
+    if failed:
+        typer.secho(
+            "runs that did not complete: " + ", ".join(failed), fg=typer.colors.RED, err=True
+        )
+        raise typer.Exit(code=1)
 
 
 @app.command()

@@ -6,6 +6,15 @@
 sinusoids ``amplitude * sin(omega t + phase)`` on given joints (section 4's disturbance is of
 this form). The torque is held constant over a control period (zero-order hold) and the plant
 advances by fixed-step classical RK4 substeps; no adaptive solver ever sees the controller.
+
+Implementation: the 3-DOF state, the torque and the parameters are carried as tuples of floats
+through :func:`_accel_d` and :func:`_rk4`, which build on the scalar dynamics kernels of
+:mod:`tdsmc.robots.fara_at2`, so the integration allocates nothing and touches no reference
+count; :func:`rk4_substeps` advances arrays in place, and the array functions
+:func:`plant_accel`, :func:`rk4_step`, :func:`friction`, :func:`disturbance` wrap the same
+kernels. The simulator's loop uses :func:`rk4_substeps_tabulated`, which reads tau_d at the
+stage times from a table computed once per scenario (:func:`disturbance_table`) instead of
+evaluating its sines at every stage.
 """
 
 from __future__ import annotations
@@ -14,8 +23,25 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, njit_inline
 from .robots import fara_at2 as _fara
+from .robots.fara_at2 import as3
+
+
+@njit
+def _friction1(v, viscous, coulomb):
+    """tau_F of one joint at velocity ``v``."""
+    s = 0.0
+    if v > 0.0:
+        s = 1.0
+    elif v < 0.0:
+        s = -1.0
+    return viscous * v + coulomb * s
+
+
+@njit
+def _disturbance_term(t, amp, omega, phase):
+    return amp * math.sin(omega * t + phase)
 
 
 @njit
@@ -24,12 +50,7 @@ def friction(qd, viscous, coulomb):
     n = qd.shape[0]
     out = np.empty(n)
     for i in range(n):
-        s = 0.0
-        if qd[i] > 0.0:
-            s = 1.0
-        elif qd[i] < 0.0:
-            s = -1.0
-        out[i] = viscous[i] * qd[i] + coulomb[i] * s
+        out[i] = _friction1(qd[i], viscous[i], coulomb[i])
     return out
 
 
@@ -38,42 +59,166 @@ def disturbance(t, n_dof, d_joint, d_amp, d_omega, d_phase):
     """tau_d(t) = sum_k amp_k sin(omega_k t + phase_k) on joint ``d_joint[k]`` (section 4)."""
     out = np.zeros(n_dof)
     for k in range(d_joint.shape[0]):
-        out[d_joint[k]] += d_amp[k] * math.sin(d_omega[k] * t + d_phase[k])
+        out[d_joint[k]] += _disturbance_term(t, d_amp[k], d_omega[k], d_phase[k])
     return out
+
+
+@njit
+def _disturbance3(t, d_joint, d_amp, d_omega, d_phase):
+    """tau_d(t) of a 3-joint arm as a tuple (same terms, same order as :func:`disturbance`)."""
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    for k in range(d_joint.shape[0]):
+        v = _disturbance_term(t, d_amp[k], d_omega[k], d_phase[k])
+        j = d_joint[k]
+        if j == 0:
+            d0 += v
+        elif j == 1:
+            d1 += v
+        elif j == 2:
+            d2 += v
+    return d0, d1, d2
+
+
+@njit
+def _accel_d(q, qd, tau, dist, rp, viscous, coulomb):
+    """qdd of eq. (25) as a tuple, for the disturbance value ``dist`` = tau_d(t).
+
+    Every argument is a tuple of floats: the joint vectors ``q, qd, tau, dist, viscous,
+    coulomb`` (:func:`~tdsmc.robots.fara_at2.as3`) and ``rp`` (``fara_at2.rp_tuple``).
+    """
+    u0 = tau[0] - dist[0] - _friction1(qd[0], viscous[0], coulomb[0])
+    u1 = tau[1] - dist[1] - _friction1(qd[1], viscous[1], coulomb[1])
+    u2 = tau[2] - dist[2] - _friction1(qd[2], viscous[2], coulomb[2])
+    return _fara.forward_dynamics_scalars(q, qd, u0, u1, u2, rp)
 
 
 @njit
 def plant_accel(t, q, qd, tau_applied, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase):
     """qdd of eq. (25) for the closed-form FARA AT2, with friction and disturbance."""
-    rhs = (
-        tau_applied
-        - disturbance(t, q.shape[0], d_joint, d_amp, d_omega, d_phase)
-        - friction(qd, viscous, coulomb)
-        - _fara.bias(q, qd, rp)
+    dist = _disturbance3(t, d_joint, d_amp, d_omega, d_phase)
+    a0, a1, a2 = _accel_d(as3(q), as3(qd), as3(tau_applied), dist, _fara.rp_tuple(rp),
+                          as3(viscous), as3(coulomb))  # fmt: skip
+    return _fara._vec3(a0, a1, a2)
+
+
+@njit
+def _axpy(x, a, y):
+    """x + a y for 3-tuples."""
+    return x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2]
+
+
+@njit
+def _rk4_sum(x, h6, k1, k2, k3, k4):
+    """x + h6 (k1 + 2 k2 + 2 k3 + k4) for 3-tuples."""
+    return (
+        x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
     )
-    return _fara.solve_mass(_fara.mass_matrix(q, rp), rhs)
+
+
+@njit
+def _rk4(q, qd, tau, h, d_start, d_mid, d_end, rp, viscous, coulomb):
+    """One classical RK4 step of length ``h`` on tuples; returns ``(q_new, qd_new)``.
+
+    ``d_start, d_mid, d_end`` are tau_d at the step's start, middle and end times (stages 2 and
+    3 share the middle one); the other arguments as for :func:`_accel_d`.
+    """
+    hh = 0.5 * h
+    k1v = _accel_d(q, qd, tau, d_start, rp, viscous, coulomb)
+    q2 = _axpy(q, hh, qd)  # k1q = qd
+    v2 = _axpy(qd, hh, k1v)
+    k2v = _accel_d(q2, v2, tau, d_mid, rp, viscous, coulomb)
+    q3 = _axpy(q, hh, v2)
+    v3 = _axpy(qd, hh, k2v)
+    k3v = _accel_d(q3, v3, tau, d_mid, rp, viscous, coulomb)
+    q4 = _axpy(q, h, v3)
+    v4 = _axpy(qd, h, k3v)
+    k4v = _accel_d(q4, v4, tau, d_end, rp, viscous, coulomb)
+    h6 = h / 6.0
+    return _rk4_sum(q, h6, qd, v2, v3, v4), _rk4_sum(qd, h6, k1v, k2v, k3v, k4v)
+
+
+@njit
+def _substep_disturbance(t, j, h, d_joint, d_amp, d_omega, d_phase):
+    """tau_d at the start, middle and end of RK4 substep ``j`` (the step from ``t + j h``)."""
+    t_j = t + j * h
+    return (
+        _disturbance3(t_j, d_joint, d_amp, d_omega, d_phase),
+        _disturbance3(t_j + 0.5 * h, d_joint, d_amp, d_omega, d_phase),
+        _disturbance3(t_j + h, d_joint, d_amp, d_omega, d_phase),
+    )
 
 
 @njit
 def rk4_step(t, q, qd, tau_applied, h, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase):
     """One classical RK4 step of length ``h`` of eq. (25) with ``tau_applied`` held constant."""
-    k1q = qd
-    k1v = plant_accel(t, q, qd, tau_applied, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase)
-    q2 = q + 0.5 * h * k1q
-    v2 = qd + 0.5 * h * k1v
-    k2v = plant_accel(
-        t + 0.5 * h, q2, v2, tau_applied, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase
-    )
-    q3 = q + 0.5 * h * v2
-    v3 = qd + 0.5 * h * k2v
-    k3v = plant_accel(
-        t + 0.5 * h, q3, v3, tau_applied, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase
-    )
-    q4 = q + h * v3
-    v4 = qd + h * k3v
-    k4v = plant_accel(
-        t + h, q4, v4, tau_applied, rp, viscous, coulomb, d_joint, d_amp, d_omega, d_phase
-    )
-    q_new = q + (h / 6.0) * (k1q + 2.0 * v2 + 2.0 * v3 + v4)
-    qd_new = qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-    return q_new, qd_new
+    d_start, d_mid, d_end = _substep_disturbance(t, 0, h, d_joint, d_amp, d_omega, d_phase)
+    qn, vn = _rk4(as3(q), as3(qd), as3(tau_applied), h, d_start, d_mid, d_end,
+                  _fara.rp_tuple(rp), as3(viscous), as3(coulomb))  # fmt: skip
+    return _fara._vec3(qn[0], qn[1], qn[2]), _fara._vec3(vn[0], vn[1], vn[2])
+
+
+@njit_inline
+def rk4_substeps(t, q, qd, tau_applied, h, substeps, rp, viscous, coulomb, d_joint, d_amp,
+                 d_omega, d_phase):  # fmt: skip
+    """``substeps`` RK4 steps of length ``h`` from time ``t``, advancing ``q, qd`` in place.
+
+    Step ``j`` starts at ``t + j h``: the same arithmetic as ``substeps`` calls of
+    :func:`rk4_step`, without allocating.
+    """
+    rpt = _fara.rp_tuple(rp)
+    tau = as3(tau_applied)
+    vis = as3(viscous)
+    cou = as3(coulomb)
+    qt = as3(q)
+    vt = as3(qd)
+    for j in range(substeps):
+        d_start, d_mid, d_end = _substep_disturbance(t, j, h, d_joint, d_amp, d_omega, d_phase)
+        qt, vt = _rk4(qt, vt, tau, h, d_start, d_mid, d_end, rpt, vis, cou)
+    for i in range(3):
+        q[i] = qt[i]
+        qd[i] = vt[i]
+
+
+@njit
+def disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase):
+    """tau_d at every RK4 stage time of a run, shape ``(n_steps - 1, substeps, 3, 3)``.
+
+    ``out[k, j, s]`` is tau_d at the start (s = 0), middle (1) and end (2) of substep ``j`` of
+    sample ``k`` (``t = k K``, ``h = K / substeps``): the values :func:`rk4_substeps` computes,
+    to the bit. The disturbance is an exogenous signal, so it can be tabulated once per
+    scenario and reused by every run (see :func:`rk4_substeps_tabulated`).
+    """
+    h = K / substeps
+    out = np.empty((max(n_steps - 1, 0), substeps, 3, 3))
+    for k in range(n_steps - 1):
+        t = k * K
+        for j in range(substeps):
+            stages = _substep_disturbance(t, j, h, d_joint, d_amp, d_omega, d_phase)
+            for s in range(3):
+                for i in range(3):
+                    out[k, j, s, i] = stages[s][i]
+    return out
+
+
+@njit_inline
+def rk4_substeps_tabulated(k, q, qd, tau_applied, h, substeps, rp, viscous, coulomb, dist):
+    """:func:`rk4_substeps` for sample ``k``, with tau_d read from ``dist``
+    (:func:`disturbance_table`) instead of evaluated: the same result to the bit."""
+    rpt = _fara.rp_tuple(rp)
+    tau = as3(tau_applied)
+    vis = as3(viscous)
+    cou = as3(coulomb)
+    qt = as3(q)
+    vt = as3(qd)
+    for j in range(substeps):
+        d_start = (dist[k, j, 0, 0], dist[k, j, 0, 1], dist[k, j, 0, 2])
+        d_mid = (dist[k, j, 1, 0], dist[k, j, 1, 1], dist[k, j, 1, 2])
+        d_end = (dist[k, j, 2, 0], dist[k, j, 2, 1], dist[k, j, 2, 2])
+        qt, vt = _rk4(qt, vt, tau, h, d_start, d_mid, d_end, rpt, vis, cou)
+    for i in range(3):
+        q[i] = qt[i]
+        qd[i] = vt[i]

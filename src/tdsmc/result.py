@@ -25,6 +25,10 @@ class Result:
     controller's own signals (``S``, ``gamma``, ``W_hat``, ``Psi`` for the proposed law; ``s`` for
     the baselines). ``status`` is ``"ok"`` when the run completed; otherwise ``"nonfinite"`` or
     ``"diverged"`` with ``t_stop`` the time it happened, and the arrays end before it.
+
+    From :func:`~tdsmc.simulate`, ``t`` and ``q_ref, qd_ref, qdd_ref`` are read-only views of
+    the scenario's cached reference trajectory (shared by every run of that scenario); copy
+    them to modify them. The other arrays belong to the result.
     """
 
     t: np.ndarray

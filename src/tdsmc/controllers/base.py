@@ -11,6 +11,7 @@ model-free law ignores them. The simulator calls the kernels from its compiled l
 
 from __future__ import annotations
 
+import weakref
 from typing import Annotated, ClassVar
 
 import numpy as np
@@ -83,52 +84,57 @@ class ControllerParams(BaseModel):
 
         ``ref = (q_ref, qd_ref, qdd_ref)``. ``tau_max`` (needed by laws that know their
         actuator limits) defaults to no limit. ``M0, h0`` are the nominal model terms for
-        model-based laws. The input ``state`` is not modified. For a hard real-time loop, use
-        :meth:`make_step` which packs the parameters once.
+        model-based laws. The input ``state`` is not modified. The function :meth:`make_step`
+        returns is built once per (number of joints, ``sample_time``, ``tau_max``) and reused;
+        calling it directly skips that lookup.
         """
-        q = np.asarray(q, dtype=np.float64)
-        n = q.shape[0]
-        fn = self.make_step(n, sample_time=sample_time, tau_max=tau_max)
+        n = len(q)
+        key = (n, float(sample_time),
+               None if tau_max is None else np.asarray(tau_max, dtype=np.float64).tobytes())  # fmt: skip
+        cache = _STEP_CACHES.get(id(self))
+        if cache is None:
+            cache = _step_cache(self)
+        fn = cache.get(key)
+        if fn is None:
+            fn = self.make_step(n, sample_time=sample_time, tau_max=tau_max)
+            if len(cache) >= _STEP_CACHE_SIZE:
+                cache.clear()
+            cache[key] = fn
         return fn(state, t, q, qd, ref, M0=M0, h0=h0)
 
     def make_step(self, n_dof: int, *, sample_time=1e-3, tau_max=None):
         """Return ``step(state, t, q, qd, ref, M0=None, h0=None) -> (tau_cmd, new_state)``.
 
-        The parameters are packed once; each call runs the compiled kernel.
+        The parameters are packed once; each call copies ``state`` and runs the compiled
+        kernel (a few microseconds, mostly the cost of calling compiled code from Python).
         """
         if tau_max is None:
             tau_max = np.full(n_dof, np.inf)
         p = self.pack(n_dof, sample_time, tau_max)
         kernel = type(self).kernel
-        n_int = len(self.internals)
         zeros_M = np.zeros((n_dof, n_dof))
         zeros_h = np.zeros(n_dof)
-        if self.uses_model:
-            needs = True
-        else:
-            needs = False
+        # the kernel's internal signals: written at every call, never returned, so one scratch
+        # array serves every call
+        internals = np.empty((max(len(self.internals), 1), n_dof))
+        needs = bool(self.uses_model)
+        name = self.name
+        f64 = np.float64
+        asarray = np.asarray
+        empty = np.empty
 
         def step(state, t, q, qd, ref, M0=None, h0=None):
-            if needs and (M0 is None or h0 is None):
-                raise ValueError(f"{self.name}: model-based law needs M0 and h0")
-            new_state = np.array(state, dtype=np.float64, copy=True)
-            tau = np.empty(n_dof)
-            internals = np.empty((max(n_int, 1), n_dof))
+            if M0 is None or h0 is None:
+                if needs:
+                    raise ValueError(f"{name}: model-based law needs M0 and h0")
+                M0 = zeros_M if M0 is None else M0
+                h0 = zeros_h if h0 is None else h0
+            new_state = np.array(state, dtype=f64)
+            tau = empty(n_dof)
             q_ref, qd_ref, qdd_ref = ref
-            kernel(
-                p,
-                new_state,
-                float(t),
-                np.asarray(q, dtype=np.float64),
-                np.asarray(qd, dtype=np.float64),
-                np.asarray(q_ref, dtype=np.float64),
-                np.asarray(qd_ref, dtype=np.float64),
-                np.asarray(qdd_ref, dtype=np.float64),
-                zeros_M if M0 is None else np.asarray(M0, dtype=np.float64),
-                zeros_h if h0 is None else np.asarray(h0, dtype=np.float64),
-                tau,
-                internals,
-            )
+            kernel(p, new_state, float(t), asarray(q, f64), asarray(qd, f64), asarray(q_ref, f64),
+                   asarray(qd_ref, f64), asarray(qdd_ref, f64), asarray(M0, f64),
+                   asarray(h0, f64), tau, internals)  # fmt: skip
             return tau, new_state
 
         step.packed_params = p
@@ -137,3 +143,20 @@ class ControllerParams(BaseModel):
     def table(self) -> dict[str, object]:
         """Parameters as a flat dict (for the report's Table 1 and metadata)."""
         return self.model_dump(mode="json")
+
+
+#: functions built by :meth:`ControllerParams.step`, per parameter object (keyed by ``id``; an
+#: entry is dropped when its object is garbage-collected). Parameter objects are frozen, so a
+#: cached function can never go stale. (A dict on the object itself would take part in
+#: pydantic's ``==``.)
+_STEP_CACHES: dict[int, dict] = {}
+_STEP_CACHE_SIZE = 8
+
+
+def _step_cache(params: ControllerParams) -> dict:
+    key = id(params)
+    cache = _STEP_CACHES.get(key)
+    if cache is None:
+        cache = _STEP_CACHES[key] = {}
+        weakref.finalize(params, _STEP_CACHES.pop, key, None)
+    return cache

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 
 
 @njit
@@ -94,12 +94,33 @@ def model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out):
     law-specific cancelling term (M of eq. 61, P of eq. 64, Pi of eq. 70) and ``v`` the reaching
     term (kappa1 sign(s) + kappa2 s, or the super-twisting term of eq. 69). Writes ``tau_out``.
     """
+    for j in range(h0.shape[0]):
+        tau_out[j] = qdd_ref[j] - x_eq[j] - v[j]
+    apply_nominal_model(M0, h0, tau_out)
+
+
+@njit
+def _bias_plus_inertia_times(M0, h0, a, out):
     n = h0.shape[0]
     for i in range(n):
         acc = h0[i]
         for j in range(n):
-            acc += M0[i, j] * (qdd_ref[j] - x_eq[j] - v[j])
-        tau_out[i] = acc
+            acc += M0[i, j] * a[j]
+        out[i] = acc
+
+
+@njit_inline
+def apply_nominal_model(M0, h0, tau):
+    """In place ``tau <- h0 + M0 tau``: on entry ``tau`` holds the commanded acceleration
+    ``qdd_d - X - v`` of :func:`model_based_torque`, on exit the torque.
+
+    The kernels write that acceleration straight into their output and call this, so they need
+    no work arrays; for 3 joints the copy of the input lives in registers (a tuple).
+    """
+    if tau.shape[0] == 3:
+        _bias_plus_inertia_times(M0, h0, (tau[0], tau[1], tau[2]), tau)
+    else:
+        _bias_plus_inertia_times(M0, h0, tau.copy(), tau)
 
 
 @njit

@@ -13,9 +13,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit_inline
 from .base import ControllerParams, PerJoint
-from .common import model_based_torque
+from .common import apply_nominal_model
 
 V_KP, V_KD = range(2)
 
@@ -38,15 +38,14 @@ class CTCParams(ControllerParams):
         return 1
 
 
-@njit
+@njit_inline
 def ctc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of computed torque."""
     n = q.shape[0]
-    x_eq = np.empty(n)
-    v = np.zeros(n)
     for i in range(n):
-        x_eq[i] = p[V_KP * n + i] * (q[i] - q_ref[i]) + p[V_KD * n + i] * (qd[i] - qd_ref[i])
-    model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out)
+        x_eq = p[V_KP * n + i] * (q[i] - q_ref[i]) + p[V_KD * n + i] * (qd[i] - qd_ref[i])
+        tau_out[i] = qdd_ref[i] - x_eq  # (v = 0)
+    apply_nominal_model(M0, h0, tau_out)
     state[0] += 1.0
 
 

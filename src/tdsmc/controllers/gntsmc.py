@@ -24,9 +24,9 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import model_validator
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 from .base import ControllerParams, PerJoint, PositiveFloat
-from .common import model_based_torque, sgn, spow, x_log_abs
+from .common import apply_nominal_model, sgn, spow, x_log_abs
 
 V_RHO1, V_RHO2, V_Z1, V_K3, V_L = range(5)
 S_TBAR, S_XI, S_K, S_G_CORRECTED, S_Z1_FACTOR, S_QDD0_ZERO = range(6)
@@ -106,7 +106,7 @@ def g_shape(t, g1, g2, t_bar, corrected):
     return g, gd
 
 
-@njit
+@njit_inline
 def gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of GNTSMC, eqs. (65)-(71). Internals written: s, the integral term."""
     n = q.shape[0]
@@ -119,8 +119,6 @@ def gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, i
     qdd0_zero = p[o + S_QDD0_ZERO] > 0.5
     first = state[3 * n] == 0.0
     z2, z2d = z2_schedule(t, t_bar, Xi)
-    x_eq = np.empty(n)
-    v = np.empty(n)
     for i in range(n):
         rho1 = p[V_RHO1 * n + i]
         rho2 = p[V_RHO2 * n + i]
@@ -149,16 +147,16 @@ def gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, i
             pi += abs(ed) ** (1.0 - z2) * gd / (z2 * rho2)
         if z2d != 0.0:
             pi += z2d * x_log_abs(ed) / z2
-        x_eq[i] = pi
         zeta = math.sqrt(0.5 * p[V_L * n + i]) * (1.0 if s != 0.0 else 0.0)
         k3 = p[V_K3 * n + i] * zeta
         k4 = 0.25 * p[V_K3 * n + i] * z2 * rho2 * abs(ed) ** (z2 - 1.0) * zeta
         integral = state[ST_INT * n + i]
-        v[i] = k3 * spow(s, 0.5) + integral
+        v = k3 * spow(s, 0.5) + integral
+        tau_out[i] = qdd_ref[i] - pi - v  # J0 and h0 applied below (eq. 69)
         state[ST_INT * n + i] = integral + K * k4 * sgn(s)
         int_out[0, i] = s
         int_out[1, i] = integral
-    model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out)
+    apply_nominal_model(M0, h0, tau_out)
     state[3 * n] += 1.0
 
 

@@ -15,9 +15,9 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import model_validator
 
-from .._jit import njit
+from .._jit import njit_inline
 from .base import ControllerParams, PerJoint, PositiveFloat
-from .common import model_based_torque, sgn, spow
+from .common import apply_nominal_model, sgn, spow
 
 V_K, V_T, V_K1, V_K2 = range(4)
 
@@ -58,25 +58,24 @@ class NFTSMCParams(ControllerParams):
         return 1
 
 
-@njit
+@njit_inline
 def nftsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of NFTSMC, eqs. (62)-(64). Internal written: s."""
     n = q.shape[0]
     h1 = p[4 * n]
     h2 = p[4 * n + 1]
     factor = p[4 * n + 2]
-    x_eq = np.empty(n)
-    v = np.empty(n)
     for i in range(n):
         Kg = p[V_K * n + i]
         T = p[V_T * n + i]
         e = q[i] - q_ref[i]
         ed = qd[i] - qd_ref[i]
         s = e + Kg * spow(e, h1) + T * spow(ed, h2)
-        x_eq[i] = spow(ed, 2.0 - h2) / (h2 * T) * (1.0 + Kg * factor * abs(e) ** (h1 - 1.0))
-        v[i] = p[V_K1 * n + i] * sgn(s) + p[V_K2 * n + i] * s
+        x_eq = spow(ed, 2.0 - h2) / (h2 * T) * (1.0 + Kg * factor * abs(e) ** (h1 - 1.0))
+        v = p[V_K1 * n + i] * sgn(s) + p[V_K2 * n + i] * s
+        tau_out[i] = qdd_ref[i] - x_eq - v  # J0 and h0 applied below (eq. 63)
         int_out[0, i] = s
-    model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out)
+    apply_nominal_model(M0, h0, tau_out)
     state[0] += 1.0
 
 

@@ -17,9 +17,9 @@ from typing import ClassVar
 import numpy as np
 from pydantic import model_validator
 
-from .._jit import njit
+from .._jit import njit_inline
 from .base import ControllerParams, PerJoint
-from .common import model_based_torque, sgn, spow
+from .common import apply_nominal_model, sgn, spow
 
 V_H, V_K1, V_K2 = range(3)
 
@@ -61,13 +61,11 @@ class NTSMCParams(ControllerParams):
         return 1
 
 
-@njit
+@njit_inline
 def ntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of NTSMC, eqs. (58)-(61). Internal written: s."""
     n = q.shape[0]
     rho = p[3 * n]  # zeta1 / zeta2
-    x_eq = np.empty(n)
-    v = np.empty(n)
     for i in range(n):
         H = p[V_H * n + i]
         e = q[i] - q_ref[i]
@@ -75,12 +73,11 @@ def ntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, in
         at = math.atan(e)
         base = 1.0 + e * e
         s = base**rho * at + H * spow(ed, rho)
-        x_eq[i] = (
-            (base ** (rho - 1.0)) * spow(ed, 2.0 - rho) * (1.0 + 2.0 * rho * e * at) / (H * rho)
-        )
-        v[i] = p[V_K1 * n + i] * sgn(s) + p[V_K2 * n + i] * s
+        x_eq = (base ** (rho - 1.0)) * spow(ed, 2.0 - rho) * (1.0 + 2.0 * rho * e * at) / (H * rho)
+        v = p[V_K1 * n + i] * sgn(s) + p[V_K2 * n + i] * s
+        tau_out[i] = qdd_ref[i] - x_eq - v  # J0 and h0 applied below (eq. 60)
         int_out[0, i] = s
-    model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out)
+    apply_nominal_model(M0, h0, tau_out)
     state[0] += 1.0
 
 

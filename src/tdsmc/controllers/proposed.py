@@ -27,7 +27,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 from .base import ControllerError, ControllerParams, PerJoint, PositiveFloat
 from .common import (
     ft_term,
@@ -187,7 +187,14 @@ def surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6):
     """g(phi1) = P^-1(phi1) f(phi1), the nonlinear term of the NFTSM surface (eq. 47), and dg/dphi1.
 
     ``f = m5 [phi1]^n5 + m6 [phi1]^n6`` for |phi1| > chi, ``eps5 phi1 + eps6 [phi1]^2`` otherwise.
+    Returns ``(g, dg, dg_printed)``, the last one for ``psi_form="printed"`` (ambiguity 5).
     """
+    return _surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6, True)
+
+
+@njit
+def _surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6, printed):
+    """:func:`surface_term`; with ``printed`` False the third value is not computed (garbage)."""
     P = p_gain(phi1, a2, r2, h2)
     dP = p_gain_slope(phi1, a2, r2, h2)
     ax = abs(phi1)
@@ -196,7 +203,7 @@ def surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6):
         n6 = switched_exponent_down(phi1, l6)
         f = m5 * spow(phi1, n5) + m6 * spow(phi1, n6)
         df = m5 * n5 * ax ** (n5 - 1.0) + m6 * n6 * ax ** (n6 - 1.0)
-        f_printed = m5 * ax**n5 + m6 * ax**n6
+        f_printed = m5 * ax**n5 + m6 * ax**n6 if printed else 0.0
     else:
         f = eps5 * phi1 + eps6 * spow(phi1, 2.0)
         df = eps5 + 2.0 * eps6 * ax
@@ -207,7 +214,7 @@ def surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6):
     return g, dg, dg_printed
 
 
-@njit
+@njit_inline
 def proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of the proposed law, eqs. (27), (28), (31)-(33), (47), (51)-(52).
 
@@ -248,9 +255,10 @@ def proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out,
         ed = qd[i] - qd_ref[i]
         phi1 = e
         phi2 = ed - gamma
-        g, dg, dg_printed = surface_term(
+        g, dg, dg_printed = _surface_term(
             phi1, p[V_M5 * n + i], p[V_M6 * n + i], p[o + S_L5], p[o + S_L6], p[o + S_A2],
             p[o + S_R2], p[o + S_H2], p[o + S_CHI], p[V_EPS5 * n + i], p[V_EPS6 * n + i],
+            not psi_exact,
         )  # fmt: skip
         S = phi2 + g
         psi = (dg if psi_exact else dg_printed) * ed  # phi1' = phi2 + gamma = e'

@@ -86,26 +86,55 @@ class FaraAT2Params:
 
 
 # ----------------------------------------------------------------------------- dynamics kernels
+#
+# The dynamics are written once, as scalar kernels of the two angles they depend on (``q[1]``
+# and ``q[2]``; yaw invariance removes ``q[0]``). They take and return tuples of floats (the
+# parameters as the 18-tuple of :func:`rp_tuple`), so they allocate nothing and carry no
+# reference counts: the compiled code keeps everything in registers. The public array functions
+# below (``mass_matrix``, ``bias``, ``forward_dynamics``, ...) unpack their arguments, call
+# these kernels and pack the result; the plant's RK4 (:mod:`tdsmc.plant`) and the simulator's
+# nominal model call the kernels directly.
 
 
 @njit
-def _r2_r3(q, rp):
-    c2, s2 = math.cos(q[1]), math.sin(q[1])
-    q23 = q[1] + q[2]
-    c23, s23 = math.cos(q23), math.sin(q23)
+def rp_tuple(rp):
+    """The packed parameter vector ``rp`` (:data:`PARAM_NAMES` order) as a tuple of 18 floats."""
+    return (rp[0], rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7], rp[8], rp[9], rp[10], rp[11],
+            rp[12], rp[13], rp[14], rp[15], rp[16], rp[17])  # fmt: skip
+
+
+@njit
+def as3(a):
+    """``(a[0], a[1], a[2])``: a joint vector as a tuple."""
+    return a[0], a[1], a[2]
+
+
+@njit
+def _trig(qa, qb):
+    """``(cos q2, sin q2, cos q23, sin q23, cos q3, sin q3)`` for ``qa = q[1]``, ``qb = q[2]``.
+
+    Every trigonometric value the dynamics need, computed once per state.
+    """
+    q23 = qa + qb
+    return math.cos(qa), math.sin(qa), math.cos(q23), math.sin(q23), math.cos(qb), math.sin(qb)
+
+
+@njit
+def _r2_r3(tr, rp):
+    """Reach of the centres of mass of links 2 and 3 from the joint-1 axis."""
+    c2, s2, c23, s23, _, _ = tr
     r2 = rp[A1] - rp[S2] * s2 + rp[P2] * c2
     r3 = rp[A1] - rp[A2] * s2 - rp[S3] * s23 + rp[P3] * c23
-    return r2, r3, c2, s2, c23, s23
+    return r2, r3
 
 
 @njit
-def mass_matrix(q, rp):
-    """Joint-space inertia M(q) (the paper's J(alpha), eq. 25), shape (3, 3)."""
-    r2, r3, c2, s2, c23, s23 = _r2_r3(q, rp)
-    c3, s3 = math.cos(q[2]), math.sin(q[2])
+def _mass_blocks(tr, rp):
+    """The entries ``(M00, M11, M12, M22)`` of M; ``M21 = M12`` and the yaw row is diagonal."""
+    c2, s2, c23, s23, c3, s3 = tr
+    r2, r3 = _r2_r3(tr, rp)
     m2, m3 = rp[M2], rp[M3]
-    M = np.zeros((3, 3))
-    M[0, 0] = (
+    m00 = (
         rp[I1]
         + m2 * r2 * r2
         + m3 * r3 * r3
@@ -116,23 +145,25 @@ def mass_matrix(q, rp):
     )
     k3 = rp[S3] * rp[S3] + rp[P3] * rp[P3]
     cross = rp[A2] * (rp[S3] * c3 + rp[P3] * s3)
-    M[1, 1] = (
+    m11 = (
         m2 * (rp[S2] * rp[S2] + rp[P2] * rp[P2])
         + rp[I2P]
         + m3 * (rp[A2] * rp[A2] + k3 + 2.0 * cross)
         + rp[I3P]
     )
-    M[1, 2] = m3 * (k3 + cross) + rp[I3P]
-    M[2, 1] = M[1, 2]
-    M[2, 2] = m3 * k3 + rp[I3P]
-    return M
+    m12 = m3 * (k3 + cross) + rp[I3P]
+    m22 = m3 * k3 + rp[I3P]
+    return m00, m11, m12, m22
 
 
 @njit
-def mass_matrix_partials(q, rp):
-    """dM/dq_k for k = 0..2, shape (3, 3, 3) with ``out[k] = dM/dq_k`` (dM/dq_0 = 0)."""
-    r2, r3, c2, s2, c23, s23 = _r2_r3(q, rp)
-    c3, s3 = math.cos(q[2]), math.sin(q[2])
+def _mass_partials_nz(tr, rp):
+    """The non-zero entries of dM/dq: ``(dM[1,0,0], dM[2,0,0], dM[2,1,1], dM[2,1,2])``.
+
+    (``out[k] = dM/dq_k``; ``dM[2,2,1] = dM[2,1,2]``, every other entry is 0.)
+    """
+    c2, s2, c23, s23, c3, s3 = tr
+    r2, r3 = _r2_r3(tr, rp)
     m2, m3 = rp[M2], rp[M3]
     dr2_q2 = -rp[S2] * c2 - rp[P2] * s2
     dr3_q3 = -rp[S3] * c23 - rp[P3] * s23
@@ -140,15 +171,111 @@ def mass_matrix_partials(q, rp):
     s2x2 = 2.0 * s2 * c2  # sin(2 q2)
     s2x23 = 2.0 * s23 * c23  # sin(2 q23)
     rot3 = (rp[I3A] - rp[I3T]) * s2x23
-    dM = np.zeros((3, 3, 3))
-    dM[1, 0, 0] = (
-        2.0 * m2 * r2 * dr2_q2 + 2.0 * m3 * r3 * dr3_q2 + (rp[I2T] - rp[I2A]) * s2x2 + rot3
-    )
-    dM[2, 0, 0] = 2.0 * m3 * r3 * dr3_q3 + rot3
+    d1_00 = 2.0 * m2 * r2 * dr2_q2 + 2.0 * m3 * r3 * dr3_q2 + (rp[I2T] - rp[I2A]) * s2x2 + rot3
+    d2_00 = 2.0 * m3 * r3 * dr3_q3 + rot3
     dcross = rp[A2] * (-rp[S3] * s3 + rp[P3] * c3)
-    dM[2, 1, 1] = 2.0 * m3 * dcross
-    dM[2, 1, 2] = m3 * dcross
-    dM[2, 2, 1] = m3 * dcross
+    d2_11 = 2.0 * m3 * dcross
+    d2_12 = m3 * dcross
+    return d1_00, d2_00, d2_11, d2_12
+
+
+@njit
+def _coriolis_qd(dnz, w0, w1, w2):
+    """C(q, qd) qd from the non-zero partials ``dnz`` (:func:`_mass_partials_nz`), qd = w.
+
+    ``out_k = sum_i sum_j (dM[i,k,j] - 0.5 dM[k,i,j]) qd_i qd_j`` with the vanishing terms left
+    out; the remaining ones are added in the order of that double sum (i outer, j inner), so the
+    result is the one of the full sum to the last bit (tests/test_jit_equivalence.py checks it).
+    """
+    d1_00, d2_00, d2_11, d2_12 = dnz
+    c0 = d1_00 * w1 * w0 + d2_00 * w2 * w0
+    c1 = -0.5 * d1_00 * w0 * w0 + d2_11 * w2 * w1 + d2_12 * w2 * w2
+    c2 = (
+        -0.5 * d2_00 * w0 * w0
+        + -0.5 * d2_11 * w1 * w1
+        + -0.5 * d2_12 * w1 * w2
+        + (d2_12 - 0.5 * d2_12) * w2 * w1
+    )
+    return c0, c1, c2
+
+
+@njit
+def _gravity_12(tr, rp):
+    """``(G[1], G[2])``; ``G[0] = 0`` (the yaw axis is vertical)."""
+    c2, s2, c23, s23, _, _ = tr
+    g = rp[GRAV]
+    dz3_q3 = -rp[S3] * s23 + rp[P3] * c23
+    g1 = g * (rp[M2] * (-rp[S2] * s2 + rp[P2] * c2) + rp[M3] * (-rp[A2] * s2 + dz3_q3))
+    g2 = g * rp[M3] * dz3_q3
+    return g1, g2
+
+
+@njit
+def dynamics_scalars(q, qd, rp):
+    """Everything eq. (25) needs at ``(q, qd)``, as floats, without allocating.
+
+    Returns ``(M00, M11, M12, M22, Cqd0, Cqd1, Cqd2, G1, G2)`` (``M21 = M12``, ``G0 = 0``).
+    ``q``, ``qd`` are 3-tuples (:func:`as3`), ``rp`` the tuple of :func:`rp_tuple`.
+    """
+    tr = _trig(q[1], q[2])
+    m00, m11, m12, m22 = _mass_blocks(tr, rp)
+    c0, c1, c2 = _coriolis_qd(_mass_partials_nz(tr, rp), qd[0], qd[1], qd[2])
+    g1, g2 = _gravity_12(tr, rp)
+    return m00, m11, m12, m22, c0, c1, c2, g1, g2
+
+
+@njit
+def _solve_blocks(m00, m11, m12, m21, m22, b0, b1, b2):
+    """Solve M x = b for the block-diagonal M (yaw scalar, 2x2 pitch block), as floats."""
+    x0 = b0 / m00
+    det = m11 * m22 - m12 * m21
+    x1 = (m22 * b1 - m12 * b2) / det
+    x2 = (m11 * b2 - m21 * b1) / det
+    return x0, x1, x2
+
+
+@njit
+def forward_dynamics_scalars(q, qd, u0, u1, u2, rp):
+    """qdd = M(q)^-1 (u - C(q, qd) qd - G(q)) as a tuple, for the generalized force ``u``.
+
+    Arguments as for :func:`dynamics_scalars`; nothing is allocated.
+    """
+    m00, m11, m12, m22, c0, c1, c2, g1, g2 = dynamics_scalars(q, qd, rp)
+    return _solve_blocks(m00, m11, m12, m12, m22, u0 - c0, u1 - (c1 + g1), u2 - (c2 + g2))
+
+
+@njit
+def _vec3(x0, x1, x2):
+    out = np.empty(3)
+    out[0] = x0
+    out[1] = x1
+    out[2] = x2
+    return out
+
+
+@njit
+def mass_matrix(q, rp):
+    """Joint-space inertia M(q) (the paper's J(alpha), eq. 25), shape (3, 3)."""
+    m00, m11, m12, m22 = _mass_blocks(_trig(q[1], q[2]), rp_tuple(rp))
+    M = np.zeros((3, 3))
+    M[0, 0] = m00
+    M[1, 1] = m11
+    M[1, 2] = m12
+    M[2, 1] = m12
+    M[2, 2] = m22
+    return M
+
+
+@njit
+def mass_matrix_partials(q, rp):
+    """dM/dq_k for k = 0..2, shape (3, 3, 3) with ``out[k] = dM/dq_k`` (dM/dq_0 = 0)."""
+    d1_00, d2_00, d2_11, d2_12 = _mass_partials_nz(_trig(q[1], q[2]), rp_tuple(rp))
+    dM = np.zeros((3, 3, 3))
+    dM[1, 0, 0] = d1_00
+    dM[2, 0, 0] = d2_00
+    dM[2, 1, 1] = d2_11
+    dM[2, 1, 2] = d2_12
+    dM[2, 2, 1] = d2_12
     return dM
 
 
@@ -173,52 +300,37 @@ def coriolis_matrix(q, qd, rp):
 @njit
 def gravity(q, rp):
     """Gravity torque G(q) (the paper's tau_G(alpha), eq. 25)."""
-    s2, c2 = math.sin(q[1]), math.cos(q[1])
-    q23 = q[1] + q[2]
-    s23, c23 = math.sin(q23), math.cos(q23)
-    g = rp[GRAV]
-    dz3_q3 = -rp[S3] * s23 + rp[P3] * c23
-    G = np.zeros(3)
-    G[1] = g * (rp[M2] * (-rp[S2] * s2 + rp[P2] * c2) + rp[M3] * (-rp[A2] * s2 + dz3_q3))
-    G[2] = g * rp[M3] * dz3_q3
-    return G
+    g1, g2 = _gravity_12(_trig(q[1], q[2]), rp_tuple(rp))
+    return _vec3(0.0, g1, g2)
 
 
 @njit
 def coriolis_times_qd(q, qd, rp):
-    """C(q, qd) qd without forming C (same Christoffel sum), shape (3,)."""
-    dM = mass_matrix_partials(q, rp)
-    out = np.zeros(3)
-    for k in range(3):
-        acc = 0.0
-        for i in range(3):
-            for j in range(3):
-                acc += (dM[i, k, j] - 0.5 * dM[k, i, j]) * qd[i] * qd[j]
-        out[k] = acc
-    return out
+    """C(q, qd) qd without forming C (the Christoffel sum), shape (3,)."""
+    dnz = _mass_partials_nz(_trig(q[1], q[2]), rp_tuple(rp))
+    c0, c1, c2 = _coriolis_qd(dnz, qd[0], qd[1], qd[2])
+    return _vec3(c0, c1, c2)
 
 
 @njit
 def bias(q, qd, rp):
     """C(q, qd) qd + G(q)."""
-    return coriolis_times_qd(q, qd, rp) + gravity(q, rp)
+    _, _, _, _, c0, c1, c2, g1, g2 = dynamics_scalars(as3(q), as3(qd), rp_tuple(rp))
+    return _vec3(c0, c1 + g1, c2 + g2)
 
 
 @njit
 def solve_mass(M, b):
     """Solve M x = b for the FARA's block-diagonal M (yaw scalar, 2x2 pitch block)."""
-    x = np.empty(3)
-    x[0] = b[0] / M[0, 0]
-    det = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
-    x[1] = (M[2, 2] * b[1] - M[1, 2] * b[2]) / det
-    x[2] = (M[1, 1] * b[2] - M[2, 1] * b[1]) / det
-    return x
+    x0, x1, x2 = _solve_blocks(M[0, 0], M[1, 1], M[1, 2], M[2, 1], M[2, 2], b[0], b[1], b[2])
+    return _vec3(x0, x1, x2)
 
 
 @njit
 def forward_dynamics(q, qd, tau, rp):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q))."""
-    return solve_mass(mass_matrix(q, rp), tau - bias(q, qd, rp))
+    x0, x1, x2 = forward_dynamics_scalars(as3(q), as3(qd), tau[0], tau[1], tau[2], rp_tuple(rp))
+    return _vec3(x0, x1, x2)
 
 
 # --------------------------------------------------------------------------- kinematics kernels
