@@ -122,14 +122,35 @@ def test_unknown_keys_rejected(cls):
         cls(gamma_bar=1.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ZeroDivisionError,
-    reason="src bug: NTSMCParams._paper_conditions divides by zeta2 after flagging zeta2 <= 0",
-)
 def test_ntsmc_zero_zeta2_rejected():
     with pytest.raises(ControllerError, match=r"NTSMCParams\.zeta2: got 0"):
         NTSMCParams(zeta2=0)
+
+
+def test_model_condition_message_is_clean():
+    with pytest.raises(ControllerError) as info:
+        ProposedParams(a1=1.5)
+    assert str(info.value) == "ProposedParams.a1: got 1.5; expected 0 < a1 < 1 (Theorem 1)"
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ProposedParams(J_bar=()),
+        lambda: ProposedParams(m3=()),
+        lambda: GNTSMCParams(z1=()),
+    ],
+)
+def test_empty_per_joint_tuples_rejected(make):
+    with pytest.raises(ControllerError, match="at least 1"):
+        make()
+
+
+def test_wrong_length_per_joint_rejected_at_pack():
+    with pytest.raises(
+        ControllerError, match=r"NTSMCParams\.kappa1: got 2 values; expected 1 or n_dof = 3"
+    ):
+        NTSMCParams(kappa1=(14.0, 14.0)).pack(3, 1e-3, np.full(3, 35.0))
 
 
 def test_boundary_values_accepted():

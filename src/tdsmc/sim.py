@@ -33,7 +33,7 @@ from .controllers.nftsmc import nftsmc_kernel
 from .controllers.ntsmc import ntsmc_kernel
 from .controllers.proposed import proposed_kernel
 from .plant import disturbance_table, rk4_substeps_tabulated
-from .reference import make_reference
+from .reference import initial_state, make_reference
 from .result import Result
 from .robots import fara_at2 as _fara
 
@@ -236,6 +236,7 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         scales = np.array([u.inertia_scale, u.coriolis_scale, u.gravity_scale], dtype=np.float64)
     viscous, coulomb = scenario.friction_arrays()
     d_joint, d_amp, d_omega, d_phase = scenario.disturbance_arrays()
+    q0, qd0 = initial_state(scenario, ref)
     return LoopInputs(
         kid=controller.kernel_id,
         p=controller.pack(n, K, tau_max),
@@ -243,8 +244,8 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         uses_model=bool(controller.uses_model),
         scales=scales,
         rp=robot.rp,
-        q0=ref.q[0] + np.asarray(scenario.initial.q_offset_rad, dtype=np.float64),
-        qd0=np.asarray(scenario.initial.qd_rad_s, dtype=np.float64),
+        q0=q0,
+        qd0=qd0,
         q_ref=ref.q,
         qd_ref=ref.qd,
         qdd_ref=ref.qdd,

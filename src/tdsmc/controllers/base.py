@@ -22,7 +22,7 @@ from .common import as_joint_vector
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 #: a gain that is either one number for every joint or one per joint
-PerJoint = PositiveFloat | tuple[PositiveFloat, ...]
+PerJoint = PositiveFloat | Annotated[tuple[PositiveFloat, ...], Field(min_length=1)]
 
 
 class ControllerError(ValueError):
@@ -35,6 +35,10 @@ def format_validation_error(model: str, err: ValidationError) -> str:
         loc = ".".join(str(x) for x in e["loc"]) or "(model)"
         if e["type"] == "extra_forbidden":
             lines.append(f"{model}.{loc}: unknown parameter")
+        elif e["type"] == "value_error" and not e["loc"]:
+            # a model validator's own message (the paper's conditions), already of the form
+            # "<Model>.<field>: got <value>; expected <condition>"
+            lines.append(str(e["ctx"]["error"]))
         else:
             lines.append(f"{model}.{loc}: got {e.get('input')!r}; expected {e['msg']}")
     return "\n".join(lines)
@@ -73,7 +77,11 @@ class ControllerParams(BaseModel):
 
     # -- shared helpers ------------------------------------------------------------------------
     def vec(self, field: str, n_dof: int) -> np.ndarray:
-        return as_joint_vector(getattr(self, field), n_dof, f"{type(self).__name__}.{field}")
+        """A per-joint parameter as a vector of length ``n_dof`` (a scalar is broadcast)."""
+        try:
+            return as_joint_vector(getattr(self, field), n_dof, f"{type(self).__name__}.{field}")
+        except ValueError as e:
+            raise ControllerError(str(e)) from None
 
     def init(self, n_dof: int) -> np.ndarray:
         """A fresh controller state (all zeros: no history, gamma = 0, integrators empty)."""

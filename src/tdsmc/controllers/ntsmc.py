@@ -45,7 +45,7 @@ class NTSMCParams(ControllerParams):
             v = getattr(self, k)
             if v <= 0 or v % 2 == 0:
                 errs.append(f"NTSMCParams.{k}: got {v!r}; expected a positive odd integer")
-        if not 1.0 < self.zeta1 / self.zeta2 < 2.0:
+        if self.zeta2 > 0 and not 1.0 < self.zeta1 / self.zeta2 < 2.0:
             errs.append(
                 f"NTSMCParams.zeta1/zeta2: got {self.zeta1}/{self.zeta2}; expected 1 < zeta1/zeta2 < 2"
             )

@@ -76,7 +76,9 @@ class ProposedParams(ControllerParams):
     uses_model: ClassVar[bool] = False
     internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi")
 
-    J_bar: tuple[PositiveFloat, ...] = Field((0.4, 0.4, 0.2), description="TDE gain diag, eq. (26)")
+    J_bar: tuple[PositiveFloat, ...] = Field(
+        (0.4, 0.4, 0.2), min_length=1, description="TDE gain diag, eq. (26)"
+    )
     zeta_bar: PerJoint = Field(50.0, description="auxiliary linear gain, eq. (31)")
     xi_bar: PerJoint = Field(0.001, description="auxiliary sign gain, eq. (31)")
     m3: PerJoint = 2.0
