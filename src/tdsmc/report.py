@@ -1354,7 +1354,21 @@ def _agreement(ctx: _Ctx) -> list[dict]:
                 for a, b, va, vb in viol[i]
             )
             if small:
-                txt += " Every violation is a difference below 10 %, between controllers the paper itself calls comparable."
+                txt += (
+                    " Every violation is a difference below 10 %, between controllers the paper"
+                    " itself calls comparable."
+                )
+            tiny = all(
+                _finite(va) and _finite(vb) and abs(vb / va - 1) < 0.02
+                for i in range(n)
+                for a, b, va, vb in viol[i]
+            )
+            if tiny:
+                txt += (
+                    " Differences below 2 % are not resolved: the RMSE of the chattering"
+                    " baselines moves by 0.3-2 % with the number of RK4 substeps alone"
+                    " (docs/substeps.md)."
+                )
             verdict = "partly"
         add("Table 2: ordering of the methods", verdict, txt)
     # --- ratio gaps
