@@ -44,10 +44,12 @@ _UMASK = _read_umask()  # read once at import: os.umask is process-wide and not 
 
 
 def atomic_write_text(path, text: str) -> Path:
+    """:func:`atomic_write_bytes` of UTF-8 text."""
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_json(path, obj) -> Path:
+    """:func:`atomic_write_bytes` of indented JSON (numpy arrays and scalars allowed)."""
     return atomic_write_text(
         path, json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n"
     )

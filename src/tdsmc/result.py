@@ -53,6 +53,7 @@ class Result:
     # ---------------------------------------------------------------- derived quantities
     @property
     def ok(self) -> bool:
+        """True when the run completed (``status == "ok"``)."""
         return self.status == "ok"
 
     @property
@@ -62,10 +63,12 @@ class Result:
 
     @property
     def ed(self) -> np.ndarray:
+        """Velocity error qd - qd_ref (rad/s)."""
         return self.qd - self.qd_ref
 
     @cached_property
     def scenario(self):
+        """The :class:`~tdsmc.scenario.Scenario` that made this run (from its stored TOML)."""
         import tomllib
 
         from .scenario import Scenario
@@ -74,6 +77,7 @@ class Result:
 
     @property
     def rmse_window(self) -> tuple[float, float]:
+        """The scenario's RMSE window ``(t0, t1)`` in seconds."""
         w = self.scenario.metrics.rmse_window_s
         return float(w[0]), float(w[1])
 
@@ -84,6 +88,7 @@ class Result:
 
     @property
     def convergence_time(self) -> np.ndarray:
+        """Per joint, :func:`tdsmc.metrics.convergence_time` with the scenario's tolerance."""
         return _m.convergence_time(self.t, self.e, self.scenario.metrics.convergence_tol_rad)
 
     def metrics(self) -> dict:
@@ -139,6 +144,7 @@ class Result:
 
     @classmethod
     def load(cls, path) -> Result:
+        """Read a file written by :meth:`save`."""
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[k] for k in ARRAY_FIELDS}

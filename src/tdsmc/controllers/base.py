@@ -30,6 +30,7 @@ class ControllerError(ValueError):
 
 
 def format_validation_error(model: str, err: ValidationError) -> str:
+    """One line per problem: ``<Model>.<field>: got <value>; expected <condition>``."""
     lines = []
     for e in err.errors():
         loc = ".".join(str(x) for x in e["loc"]) or "(model)"
@@ -66,13 +67,18 @@ class ControllerParams(BaseModel):
 
     # -- to be provided by subclasses --------------------------------------------------------
     def pack(self, n_dof: int, sample_time: float, tau_max) -> np.ndarray:  # pragma: no cover
+        """The packed float64 parameter vector ``p`` the compiled kernel reads (layout in the
+        subclass's module); ``sample_time`` is K (the TDE delay) and ``tau_max`` the actuator
+        limits of eq. (33) for laws that use them."""
         raise NotImplementedError
 
     def state_size(self, n_dof: int) -> int:  # pragma: no cover
+        """Length of the explicit controller state vector for ``n_dof`` joints."""
         raise NotImplementedError
 
     @staticmethod
     def kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):  # noqa: D401
+        """The compiled control law (set by each subclass to its module's ``*_kernel``)."""
         raise NotImplementedError  # pragma: no cover
 
     # -- shared helpers ------------------------------------------------------------------------

@@ -472,38 +472,48 @@ class FaraAT2:
         return f"FaraAT2({self.params!r}, elbow={self.elbow})"
 
     def mass_matrix(self, q):
+        """M(q), eq. (25)'s J(alpha)."""
         return mass_matrix(np.asarray(q, dtype=np.float64), self.rp)
 
     def coriolis_matrix(self, q, qd):
+        """Christoffel-form C(q, qd), eq. (25)'s V."""
         return coriolis_matrix(np.asarray(q, float), np.asarray(qd, float), self.rp)
 
     def gravity(self, q):
+        """G(q), eq. (25)'s tau_G."""
         return gravity(np.asarray(q, dtype=np.float64), self.rp)
 
     def bias(self, q, qd):
+        """C(q, qd) qd + G(q)."""
         return bias(np.asarray(q, float), np.asarray(qd, float), self.rp)
 
     def forward_dynamics(self, q, qd, tau):
+        """qdd = M^-1 (tau - C qd - G)."""
         return forward_dynamics(
             np.asarray(q, float), np.asarray(qd, float), np.asarray(tau, float), self.rp
         )
 
     def fk(self, q):
+        """Tool-point position (X, Y, Z), m."""
         return fk(np.asarray(q, dtype=np.float64), self.rp)
 
     def jacobian(self, q):
+        """Geometric Jacobian (6, 3), linear rows first."""
         return jacobian(np.asarray(q, dtype=np.float64), self.rp)
 
     def jacobian_dot(self, q, qd):
+        """Analytic time derivative of the Jacobian."""
         return jacobian_dot(np.asarray(q, float), np.asarray(qd, float), self.rp)
 
     def ik(self, x):
+        """Analytic IK on this model's elbow branch; ValueError if out of reach."""
         q = ik(np.asarray(x, dtype=np.float64), self.rp, float(self.elbow))
         if not np.all(np.isfinite(q)):
             raise ValueError(f"ik: point {np.asarray(x).tolist()} is out of reach of the FARA AT2")
         return q
 
     def kinetic_energy(self, q, qd):
+        """0.5 qd^T M(q) qd."""
         qd = np.asarray(qd, float)
         return 0.5 * qd @ self.mass_matrix(q) @ qd
 
