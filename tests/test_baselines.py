@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _helpers import rk4_hold
 from tdsmc.controllers import GNTSMCParams, NFTSMCParams, NTSMCParams
 from tdsmc.controllers import gntsmc as GN
 from tdsmc.sim import simulate
@@ -153,16 +154,7 @@ def _pendulum_run(ctrl, K, T, q0=0.2, J=0.5, mgl=2.0):
             K=K,
         )
         s_hist.append(io[0, 0])
-        u, h = tau[0], K / 2
-        for _ in range(2):
-            k1q, k1v = qd, acc(q, u)
-            k2q, k2v = qd + 0.5 * h * k1v, acc(q + 0.5 * h * k1q, u)
-            k3q, k3v = qd + 0.5 * h * k2v, acc(q + 0.5 * h * k2q, u)
-            k4q, k4v = qd + h * k3v, acc(q + h * k3q, u)
-            q, qd = (
-                q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
-                qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
-            )
+        q, qd = rk4_hold(q, qd, tau[0], acc, K)
     return np.asarray(s_hist)
 
 

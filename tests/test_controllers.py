@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from _helpers import rk4_hold
 from tdsmc import sim
 from tdsmc.controllers import (
     PAPER_CONTROLLERS,
@@ -342,16 +343,7 @@ def run_pendulum(ctrl, K, T, q0=0.2):
             io,
         )
         s_out[k], e_out[k] = io[0, 0], q - 0.5 * math.sin(t)
-        u, h = tau[0], K / 2
-        for _ in range(2):
-            k1q, k1v = qd, acc(q, u)
-            k2q, k2v = qd + 0.5 * h * k1v, acc(q + 0.5 * h * k1q, u)
-            k3q, k3v = qd + 0.5 * h * k2v, acc(q + 0.5 * h * k2q, u)
-            k4q, k4v = qd + h * k3v, acc(q + h * k3q, u)
-            q, qd = (
-                q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
-                qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
-            )
+        q, qd = rk4_hold(q, qd, tau[0], acc, K)
     return np.arange(n) * K, s_out, e_out
 
 

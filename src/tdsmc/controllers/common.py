@@ -87,19 +87,6 @@ def ft_term(x, m_up, m_down, l_up, l_down, a, r, h):
 
 
 @njit
-def model_based_torque(M0, h0, qdd_ref, x_eq, v, tau_out):
-    """tau = J0 (qdd_d - X) + V0 qd + G0 - J0 v, the common form of eqs. (60), (63), (69).
-
-    ``M0`` is the nominal inertia J0, ``h0 = V0 qd + G0`` the nominal bias, ``x_eq`` the
-    law-specific cancelling term (M of eq. 61, P of eq. 64, Pi of eq. 70) and ``v`` the reaching
-    term (kappa1 sign(s) + kappa2 s, or the super-twisting term of eq. 69). Writes ``tau_out``.
-    """
-    for j in range(h0.shape[0]):
-        tau_out[j] = qdd_ref[j] - x_eq[j] - v[j]
-    apply_nominal_model(M0, h0, tau_out)
-
-
-@njit
 def _bias_plus_inertia_times(M0, h0, a, out):
     n = h0.shape[0]
     for i in range(n):
@@ -111,8 +98,13 @@ def _bias_plus_inertia_times(M0, h0, a, out):
 
 @njit_inline
 def apply_nominal_model(M0, h0, tau):
-    """In place ``tau <- h0 + M0 tau``: on entry ``tau`` holds the commanded acceleration
-    ``qdd_d - X - v`` of :func:`model_based_torque`, on exit the torque.
+    """The common torque form of eqs. (60), (63), (69), ``tau = J0 (qdd_d - X - v) + V0 qd + G0``,
+    in place: on entry ``tau`` holds the commanded acceleration ``qdd_d - X - v``, on exit the
+    torque ``h0 + M0 tau``.
+
+    ``M0`` is the nominal inertia J0, ``h0 = V0 qd + G0`` the nominal bias, ``X`` the
+    law-specific cancelling term (M of eq. 61, P of eq. 64, Pi of eq. 70) and ``v`` the reaching
+    term (kappa1 sign(s) + kappa2 s, or the super-twisting term of eq. 69).
 
     The kernels write that acceleration straight into their output and call this, so they need
     no work arrays; for 3 joints the copy of the input lives in registers (a tuple).
