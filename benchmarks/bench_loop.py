@@ -7,8 +7,8 @@ For each paper controller (and ``ctc``): wall time of ``tdsmc.simulate(Scenario(
 warm-up run that compiles or loads the kernels, best and median of N runs; also the compiled
 loop alone (``Result.wall_time_s``). Target: <= 50 ms per run.
 
-Then a bare MuJoCo loop on the same robot (model from ``tdsmc.robots.export.to_mjcf()``, RK4,
-1 ms): 20,000 ``mujoco.mj_step`` calls from a Python for-loop, setting ``qfrc_applied`` before
+Then a bare MuJoCo loop on the same robot (rigid-body model from
+``tdsmc.robots.export.to_mjcf(rigid_only=True)``, RK4, 1 ms): 20,000 ``mujoco.mj_step`` calls from a Python for-loop, setting ``qfrc_applied`` before
 each step as a user would, no controller. Target: the tdsmc run, controller included, is at
 least 4x faster; the ratio is printed per controller from the best times of this run. The
 timed runs find the scenario's reference trajectory and disturbance table cached, as every run
@@ -34,7 +34,7 @@ def mujoco_loop():
 
     from tdsmc.robots.export import to_mjcf
 
-    model = mujoco.MjModel.from_xml_string(to_mjcf())
+    model = mujoco.MjModel.from_xml_string(to_mjcf(rigid_only=True))
     data = mujoco.MjData(model)
     q0 = np.array([0.0, 0.065827, -0.033817])  # the paper's q_d(0)
     tau = np.array([0.0, 20.0, 5.0])

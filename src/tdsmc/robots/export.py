@@ -1,14 +1,19 @@
 """URDF and MJCF descriptions of the FARA AT2, generated from :class:`FaraAT2Params`.
 
-Every length, mass and inertia in the generated files comes from the parameter dataclass; no
-number of the robot is copied by hand. The two files describe the same kinematic tree as the
-closed form in :mod:`tdsmc.robots.fara_at2` (checked against Pinocchio and MuJoCo in
-``tests/test_crosscheck.py``):
+Every length, mass and inertia in the generated files comes from the parameter dataclass, and
+every joint property (limits, friction) from :class:`JointProperties` (by default the paper's
+scenario, :meth:`JointProperties.paper`); no number of the robot is copied by hand. The two
+files describe the same kinematic tree as the closed form in :mod:`tdsmc.robots.fara_at2`
+(checked against Pinocchio and MuJoCo in ``tests/test_crosscheck.py`` and
+``tests/test_export.py``):
 
 * base frame: z up, origin on the joint-1 axis at the shoulder-axis height (the paper's Z = 0);
 * ``link1`` turns about z at the origin; its x axis is the radial direction of the arm plane.
-  Only its yaw inertia ``I1`` enters the dynamics; it is given the mass :data:`LINK1_MASS` on
-  the axis and ``Ixx = Iyy = I1`` (neither affects the motion, since link 1 only yaws);
+  Its yaw inertia about the joint-1 axis is the model's ``I1``; its centre of mass is on the
+  axis (any offset would add to that inertia). Its mass :data:`LINK1_MASS` and its moments
+  about the horizontal axes (:data:`LINK1_TILT_INERTIA_FRACTION` of ``I1``) are not part of the
+  model and have no effect on the motion: joint 1's axis is fixed in the world, so link 1 only
+  yaws about its own centre of mass;
 * ``joint2`` (shoulder) at ``(a1, 0, 0)`` in link 1, axis ``(0, -1, 0)``: a positive q2 tilts the
   arm direction from +z towards -x, i.e. the arm direction is ``(-sin q2, cos q2)`` in (r, z);
 * ``link2`` centre of mass at ``(p2, 0, s2)``, principal inertia
@@ -19,24 +24,50 @@ closed form in :mod:`tdsmc.robots.fara_at2` (checked against Pinocchio and MuJoC
 * the tool point at ``(d4, 0, a3)`` in link 3 (a massless fixed ``tool`` link in the URDF, a
   ``tool`` site in the MJCF); gravity ``-g`` along z.
 
-The MJCF has no contacts, damping, armature, springs, joint friction or limits, so that MuJoCo
-integrates exactly ``M qdd + C qd + G = qfrc_applied``. URDF has no gravity element: set
-``model.gravity`` to ``(0, 0, -g)`` after loading it (Pinocchio's default is -9.81).
+Joint properties written (see :class:`JointProperties`):
+
+=====================  ===========================================  =============================
+property               URDF                                         MJCF
+=====================  ===========================================  =============================
+torque limit           ``<limit effort=tau_max>``                   joint ``actuatorfrcrange``;
+                                                                    ``<motor>`` ``ctrlrange`` and
+                                                                    ``forcerange``
+position range         ``<limit lower= upper=>``                    joint ``range`` (``limited``)
+velocity limit         ``<limit velocity=>`` (required by URDF)     (MJCF has none)
+viscous friction       ``<dynamics damping=>``                      joint ``damping``
+Coulomb friction       ``<dynamics friction=>``                     joint ``frictionloss``
+rotor inertia          (URDF has none)                              joint ``armature`` (0)
+=====================  ===========================================  =============================
+
+``to_mjcf(..., rigid_only=True)`` writes the bare rigid-body model (no contacts, damping,
+armature, springs, joint friction, limits or actuators), so that MuJoCo integrates exactly
+``M qdd + C qd + G = qfrc_applied``: :class:`~tdsmc.robots.mujoco_plant.MujocoPlant` uses it and
+applies friction and saturation itself. URDF has no gravity element: set ``model.gravity`` to
+``(0, 0, -g)`` after loading it (Pinocchio's default is -9.81).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from .fara_at2 import FaraAT2Params
 
-#: Mass (kg) given to link 1, on the joint-1 axis. It has no effect on the dynamics (link 1 only
-#: turns about its own axis, which is fixed in the world); it exists because simulators reject
-#: massless moving bodies.
+#: Mass (kg) given to link 1, on the joint-1 axis. Not part of the model (the published data
+#: cannot determine it) and without effect on the dynamics (link 1 only turns about its own
+#: axis, which is fixed in the world); it exists because simulators reject massless moving
+#: bodies.
 LINK1_MASS = 1.0
+#: Link 1's principal moments about its two horizontal axes, as a fraction of ``I1``: those of
+#: a flat disc about its axis (``Ixx = Iyy = Izz / 2``, the smallest equal pair satisfying the
+#: triangle inequality ``Ixx + Iyy >= Izz``). Not part of the model, no effect on the dynamics.
+LINK1_TILT_INERTIA_FRACTION = 0.5
 
 _INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 
@@ -58,16 +89,148 @@ def _params(params: FaraAT2Params | None) -> FaraAT2Params:
     return params
 
 
-def to_urdf(params: FaraAT2Params | None = None) -> str:
-    """URDF of the FARA AT2 with the given parameters (defaults: ``fara_at2.md``).
+def _vec3(name: str, v, positive: bool = False, nonneg: bool = False) -> tuple[float, ...]:
+    try:
+        out = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise ValueError(f"JointProperties.{name} = {v!r}: expected 3 numbers") from None
+    if len(out) != 3:
+        raise ValueError(f"JointProperties.{name} = {v!r}: expected 3 numbers, got {len(out)}")
+    for x in out:
+        if not math.isfinite(x) or (positive and x <= 0) or (nonneg and x < 0):
+            what = " > 0" if positive else (" >= 0" if nonneg else "")
+            raise ValueError(f"JointProperties.{name} = {list(out)}: expected finite numbers{what}")
+    return out
 
-    Joints are ``revolute`` (not ``continuous``, which Pinocchio maps to a 2-coordinate unit
-    circle joint); their ``<limit>`` is a placeholder required by the URDF schema, far outside
-    any motion, and is not part of the model.
+
+@dataclass(frozen=True)
+class JointProperties:
+    """What the exported files carry per joint besides the rigid bodies (SI units).
+
+    ``tau_max`` (N·m): symmetric actuator limit ``|tau| <= tau_max``. ``q_min``, ``q_max``
+    (rad): position range. ``qd_max`` (rad/s): velocity limit (URDF only). ``viscous``
+    (N·m·s/rad) and ``coulomb`` (N·m): the friction ``tau_F = viscous qd + coulomb sign(qd)`` of
+    eq. (25). ``armature`` (kg·m²): rotor inertia reflected to the joint (MJCF only).
+    """
+
+    tau_max: tuple[float, float, float]
+    q_min: tuple[float, float, float]
+    q_max: tuple[float, float, float]
+    qd_max: tuple[float, float, float]
+    viscous: tuple[float, float, float]
+    coulomb: tuple[float, float, float]
+    armature: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("tau_max", "qd_max"):
+            object.__setattr__(self, name, _vec3(name, getattr(self, name), positive=True))
+        for name in ("viscous", "coulomb", "armature"):
+            object.__setattr__(self, name, _vec3(name, getattr(self, name), nonneg=True))
+        for name in ("q_min", "q_max"):
+            object.__setattr__(self, name, _vec3(name, getattr(self, name)))
+        bad = [j for j in range(3) if not self.q_min[j] < self.q_max[j]]
+        if bad:
+            raise ValueError(
+                f"JointProperties: q_min = {list(self.q_min)}, q_max = {list(self.q_max)}: "
+                f"expected q_min < q_max on every joint (not on joint(s) "
+                f"{[j + 1 for j in bad]})"
+            )
+
+    @classmethod
+    def from_scenario(cls, scenario, params: FaraAT2Params | None = None) -> JointProperties:
+        """The joint properties a scenario implies for the arm ``params``.
+
+        * ``tau_max``, ``viscous``, ``coulomb``: the scenario's ``[limits]`` and ``[friction]``.
+        * ``q_min``, ``q_max``: the task's range, i.e. the smallest box holding the reference path
+          over the whole run (its extrema located on the sample grid and refined on the
+          continuous path by a bounded scalar search) and the initial state ``q(0)``. The model
+          has no mechanical joint limits (the manufacturer's are not public): these are the
+          range the task needs, not stops. A controller's tracking error takes the arm slightly
+          beyond them (by up to 2.5e-4 rad on the paper's run, measured).
+        * ``qd_max``: the model has no velocity limits; URDF requires one, so the scenario's
+          divergence bound ``max_abs_qd_rad_s`` is written (beyond it a run counts as diverged).
+        * ``armature``: 0 (the model has no rotor inertia).
+        """
+        from scipy.optimize import minimize_scalar
+
+        from ..reference import cartesian_path
+        from . import fara_at2 as _fara
+
+        p = _params(params)
+        rp = p.packed()
+        elbow = float(scenario.robot.elbow)
+        spec = scenario.reference
+
+        def q_at(tt: float) -> np.ndarray:
+            return _fara.ik(np.ascontiguousarray(cartesian_path(tt, spec)[0]), rp, elbow)
+
+        t = scenario.time_grid()
+        q = np.array([q_at(tt) for tt in t])
+        if not np.isfinite(q).all():
+            raise ValueError(
+                "JointProperties.from_scenario: the scenario's path is out of reach of this "
+                "arm; pass JointProperties(...) with explicit q_min, q_max"
+            )
+        q0 = q[0] + np.asarray(scenario.initial.q_offset_rad, dtype=np.float64)
+        lo, hi = [], []
+        for j in range(3):
+            ext = []
+            for sign in (1.0, -1.0):  # the minimum of sign * q_j(t), t in [0, duration]
+                k = int(np.argmin(sign * q[:, j]))
+                a, b = float(t[max(k - 1, 0)]), float(t[min(k + 1, len(t) - 1)])
+                best = sign * float(q[k, j])
+                if b > a:
+                    r = minimize_scalar(
+                        lambda tt, j=j, sign=sign: sign * float(q_at(tt)[j]),
+                        bounds=(a, b),
+                        method="bounded",
+                        options={"xatol": 1e-12},
+                    )
+                    best = min(best, float(r.fun))
+                ext.append(sign * best)
+            lo.append(min(ext[0], float(q0[j])))
+            hi.append(max(ext[1], float(q0[j])))
+        return cls(
+            tau_max=tuple(scenario.limits.tau_max),
+            q_min=tuple(lo),
+            q_max=tuple(hi),
+            qd_max=(float(scenario.divergence.max_abs_qd_rad_s),) * 3,
+            viscous=tuple(scenario.friction.viscous),
+            coulomb=tuple(scenario.friction.coulomb),
+        )
+
+    @classmethod
+    def paper(cls, params: FaraAT2Params | None = None) -> JointProperties:
+        """:meth:`from_scenario` of the paper's scenario (``tdsmc.scenario.Scenario()``)."""
+        return _paper_joints(_params(params))
+
+
+@functools.lru_cache(maxsize=8)
+def _paper_joints(params: FaraAT2Params) -> JointProperties:
+    from ..scenario import Scenario
+
+    return JointProperties.from_scenario(Scenario(), params)
+
+
+def _joints(joints: JointProperties | None, p: FaraAT2Params) -> JointProperties:
+    if joints is None:
+        return JointProperties.paper(p)
+    if not isinstance(joints, JointProperties):
+        raise TypeError(f"joints: expected JointProperties or None, got {type(joints).__name__}")
+    return joints
+
+
+def to_urdf(params: FaraAT2Params | None = None, joints: JointProperties | None = None) -> str:
+    """URDF of the FARA AT2 with the given parameters and joint properties.
+
+    Defaults: :class:`FaraAT2Params` and :meth:`JointProperties.paper` (the paper's torque
+    limits and friction, the task's joint range). Joints are ``revolute`` (not ``continuous``,
+    which Pinocchio maps to a 2-coordinate unit-circle joint) with
+    ``<limit lower upper effort velocity>`` and ``<dynamics damping friction>``.
     """
     p = _params(params)
-    # placeholder limits, see docstring
-    lim = '<limit lower="-1000.0" upper="1000.0" effort="1000000.0" velocity="1000000.0"/>'
+    jp = _joints(joints, p)
+    i1_tilt = LINK1_TILT_INERTIA_FRACTION * p.I1
 
     def inertial(mass, com, ixx, iyy, izz):
         return (
@@ -79,9 +242,16 @@ def to_urdf(params: FaraAT2Params | None = None) -> str:
             "    </inertial>\n"
         )
 
-    def joint(name, parent, child, xyz, axis, kind="revolute"):
-        extra = f"    {lim}\n" if kind == "revolute" else ""
+    def joint(name, parent, child, xyz, axis, j=None):
+        kind = "fixed" if j is None else "revolute"
         axis_el = f'    <axis xyz="{axis}"/>\n' if axis else ""
+        extra = ""
+        if j is not None:
+            extra = (
+                f'    <limit lower="{_f(jp.q_min[j])}" upper="{_f(jp.q_max[j])}" '
+                f'effort="{_f(jp.tau_max[j])}" velocity="{_f(jp.qd_max[j])}"/>\n'
+                f'    <dynamics damping="{_f(jp.viscous[j])}" friction="{_f(jp.coulomb[j])}"/>\n'
+            )
         return (
             f'  <joint name="{name}" type="{kind}">\n'
             f'    <parent link="{parent}"/>\n'
@@ -94,34 +264,51 @@ def to_urdf(params: FaraAT2Params | None = None) -> str:
     return (
         '<?xml version="1.0"?>\n'
         "<!-- FARA AT2 (3 DOF), generated by tdsmc.robots.export.to_urdf from FaraAT2Params.\n"
-        f"     g = {_f(p.g)} m/s^2 along -z: URDF cannot carry it, set it in the loader. -->\n"
+        f"     g = {_f(p.g)} m/s^2 along -z: URDF cannot carry it, set it in the loader.\n"
+        "     limit effort: actuator limit |tau| <= tau_max (N·m); lower/upper: the task's joint\n"
+        "     range (rad), not mechanical stops; velocity: no limit in the model, the simulator's\n"
+        "     divergence bound (rad/s); dynamics: friction tau_F = damping qd + friction sign(qd).\n"
+        "     link1: izz is the model's I1; its mass, ixx and iyy are placeholders without\n"
+        "     effect on the motion. -->\n"
         '<robot name="fara_at2">\n'
         '  <link name="base_link"/>\n'
-        + joint("joint1", "base_link", "link1", (0.0, 0.0, 0.0), "0 0 1")
+        + joint("joint1", "base_link", "link1", (0.0, 0.0, 0.0), "0 0 1", 0)
         + '  <link name="link1">\n'
-        + inertial(LINK1_MASS, (0.0, 0.0, 0.0), p.I1, p.I1, p.I1)
+        + inertial(LINK1_MASS, (0.0, 0.0, 0.0), i1_tilt, i1_tilt, p.I1)
         + "  </link>\n"
-        + joint("joint2", "link1", "link2", (p.a1, 0.0, 0.0), "0 -1 0")
+        + joint("joint2", "link1", "link2", (p.a1, 0.0, 0.0), "0 -1 0", 1)
         + '  <link name="link2">\n'
         + inertial(p.m2, (p.p2, 0.0, p.s2), p.I2_third, p.I2_pitch, p.I2_arm)
         + "  </link>\n"
-        + joint("joint3", "link2", "link3", (0.0, 0.0, p.a2), "0 -1 0")
+        + joint("joint3", "link2", "link3", (0.0, 0.0, p.a2), "0 -1 0", 2)
         + '  <link name="link3">\n'
         + inertial(p.m3, (p.p3, 0.0, p.s3), p.I3_arm, p.I3_pitch, p.I3_third)
         + "  </link>\n"
-        + joint("tool_joint", "link3", "tool", (p.d4, 0.0, p.a3), None, kind="fixed")
+        + joint("tool_joint", "link3", "tool", (p.d4, 0.0, p.a3), None)
         + '  <link name="tool"/>\n'
         "</robot>\n"
     )
 
 
 def to_mjcf(
-    params: FaraAT2Params | None = None, timestep: float = 0.001, integrator: str = "RK4"
+    params: FaraAT2Params | None = None,
+    timestep: float = 0.001,
+    integrator: str = "RK4",
+    joints: JointProperties | None = None,
+    rigid_only: bool = False,
 ) -> str:
     """MJCF of the FARA AT2 with the given parameters, engine ``timestep`` and ``integrator``.
 
     Every body has an explicit ``<inertial>`` and ``inertiafromgeom="false"``; the capsules are
     visual only (``contype = conaffinity = 0``, no mass). The tool point is the site ``tool``.
+    Joints carry ``range``, ``damping``, ``frictionloss``, ``armature`` and
+    ``actuatorfrcrange`` from ``joints`` (default :meth:`JointProperties.paper`), and each has a
+    ``<motor>`` (gear 1, ``ctrlrange = forcerange = ±tau_max``): ``data.ctrl`` is the commanded
+    torque, saturated by MuJoCo. MuJoCo's ``frictionloss`` is a soft constraint force bounded by
+    the Coulomb level (it can hold a joint at rest, unlike ``coulomb sign(qd)``).
+
+    ``rigid_only=True``: the rigid bodies alone (``joints`` ignored; no damping, friction loss,
+    armature, limits or actuators), for plants that apply friction and saturation themselves.
     """
     p = _params(params)
     timestep = float(timestep)
@@ -130,6 +317,26 @@ def to_mjcf(
     if integrator not in _INTEGRATORS:
         raise ValueError(f"integrator = {integrator!r}: expected one of {_INTEGRATORS}")
     rad = 0.03  # visual capsule radius (m), display only
+    i1_tilt = LINK1_TILT_INERTIA_FRACTION * p.I1
+    if rigid_only:
+        jattr = ["", "", ""]
+        actuators = ""
+    else:
+        jp = _joints(joints, p)
+        jattr = [
+            f' limited="true" range="{_v(jp.q_min[j], jp.q_max[j])}"'
+            f' damping="{_f(jp.viscous[j])}" frictionloss="{_f(jp.coulomb[j])}"'
+            f' armature="{_f(jp.armature[j])}" actuatorfrclimited="true"'
+            f' actuatorfrcrange="{_v(-jp.tau_max[j], jp.tau_max[j])}"'
+            for j in range(3)
+        ]
+        motors = "".join(
+            f'    <motor name="motor{j + 1}" joint="joint{j + 1}" gear="1" ctrllimited="true"'
+            f' ctrlrange="{_v(-jp.tau_max[j], jp.tau_max[j])}" forcelimited="true"'
+            f' forcerange="{_v(-jp.tau_max[j], jp.tau_max[j])}"/>\n'
+            for j in range(3)
+        )
+        actuators = f"  <actuator>\n{motors}  </actuator>\n"
     return f"""<!-- FARA AT2 (3 DOF), generated by tdsmc.robots.export.to_mjcf from FaraAT2Params. -->
 <mujoco model="fara_at2">
   <compiler angle="radian" inertiafromgeom="false" autolimits="false" balanceinertia="false"/>
@@ -143,16 +350,16 @@ def to_mjcf(
   </default>
   <worldbody>
     <body name="link1" pos="0 0 0">
-      <joint name="joint1" pos="0 0 0" axis="0 0 1"/>
-      <inertial pos="0 0 0" mass="{_f(LINK1_MASS)}" diaginertia="{_v(p.I1, p.I1, p.I1)}"/>
+      <joint name="joint1" pos="0 0 0" axis="0 0 1"{jattr[0]}/>
+      <inertial pos="0 0 0" mass="{_f(LINK1_MASS)}" diaginertia="{_v(i1_tilt, i1_tilt, p.I1)}"/>
       <geom name="link1_vis" fromto="0 0 0 {_v(p.a1, 0.0, 0.0)}"/>
       <body name="link2" pos="{_v(p.a1, 0.0, 0.0)}">
-        <joint name="joint2" pos="0 0 0" axis="0 -1 0"/>
+        <joint name="joint2" pos="0 0 0" axis="0 -1 0"{jattr[1]}/>
         <inertial pos="{_v(p.p2, 0.0, p.s2)}" mass="{_f(p.m2)}"
                   diaginertia="{_v(p.I2_third, p.I2_pitch, p.I2_arm)}"/>
         <geom name="link2_vis" fromto="0 0 0 {_v(0.0, 0.0, p.a2)}"/>
         <body name="link3" pos="{_v(0.0, 0.0, p.a2)}">
-          <joint name="joint3" pos="0 0 0" axis="0 -1 0"/>
+          <joint name="joint3" pos="0 0 0" axis="0 -1 0"{jattr[2]}/>
           <inertial pos="{_v(p.p3, 0.0, p.s3)}" mass="{_f(p.m3)}"
                     diaginertia="{_v(p.I3_arm, p.I3_pitch, p.I3_third)}"/>
           <geom name="link3_vis_a3" fromto="0 0 0 {_v(0.0, 0.0, p.a3)}"/>
@@ -162,7 +369,7 @@ def to_mjcf(
       </body>
     </body>
   </worldbody>
-</mujoco>
+{actuators}</mujoco>
 """
 
 
@@ -189,9 +396,13 @@ def _write_atomic(path: str | os.PathLike, text: str) -> Path:
     return path
 
 
-def write_urdf(path: str | os.PathLike, params: FaraAT2Params | None = None) -> Path:
+def write_urdf(
+    path: str | os.PathLike,
+    params: FaraAT2Params | None = None,
+    joints: JointProperties | None = None,
+) -> Path:
     """Write :func:`to_urdf` to ``path`` atomically; returns the path."""
-    return _write_atomic(path, to_urdf(params))
+    return _write_atomic(path, to_urdf(params, joints))
 
 
 def write_mjcf(
@@ -199,6 +410,9 @@ def write_mjcf(
     params: FaraAT2Params | None = None,
     timestep: float = 0.001,
     integrator: str = "RK4",
+    joints: JointProperties | None = None,
 ) -> Path:
     """Write :func:`to_mjcf` to ``path`` atomically; returns the path."""
-    return _write_atomic(path, to_mjcf(params, timestep=timestep, integrator=integrator))
+    return _write_atomic(
+        path, to_mjcf(params, timestep=timestep, integrator=integrator, joints=joints)
+    )

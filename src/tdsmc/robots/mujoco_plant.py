@@ -1,8 +1,10 @@
 """The FARA AT2 stepped by MuJoCo: an independent plant built from :func:`export.to_mjcf`.
 
-MuJoCo integrates ``M qdd + C qd + G = qfrc_applied`` (the generated model has no contacts,
-damping, armature or limits). Friction and the disturbance of eq. (25) are applied outside the
-engine, once per engine step::
+The plant loads the rigid-body model, ``to_mjcf(..., rigid_only=True)``: no contacts, damping,
+friction loss, armature, joint limits or actuators (the exported file for users carries the
+paper's friction and limits; here they are applied once, outside the engine). MuJoCo then
+integrates ``M qdd + C qd + G = qfrc_applied``. Saturation is applied by the simulator before
+the torque reaches the plant; friction and the disturbance of eq. (25) once per engine step::
 
     qfrc_applied = tau_applied - tau_d(t_k) - tau_F(qd_k),   t_k = t + k * dt_engine
 
@@ -42,7 +44,7 @@ class MujocoPlant:
         self.params = params if params is not None else FaraAT2Params()
         self.dt_engine = float(dt_engine)
         self.model = mujoco.MjModel.from_xml_string(
-            to_mjcf(self.params, timestep=self.dt_engine, integrator=integrator)
+            to_mjcf(self.params, timestep=self.dt_engine, integrator=integrator, rigid_only=True)
         )
         if self.model.nv != self.n_dof:  # pragma: no cover - guards the generated MJCF
             raise RuntimeError(f"MJCF has nv = {self.model.nv}, expected {self.n_dof}")
