@@ -15,9 +15,9 @@ DEFINITIONS = {
     "convergence_time": "first sample time after which |e_i(t)| stays below the tolerance "
     "(default 1e-3 rad) until the end of the run (s); NaN if it never does.",
     "chattering": "RMS of the part of the applied torque above the cutoff frequency (default 50 Hz), "
-    "over the RMSE window (N.m): the FFT of tau_i - mean(tau_i) with the bins below the cutoff zeroed.",
+    "over the RMSE window (N·m): the FFT of tau_i - mean(tau_i) with the bins below the cutoff zeroed.",
     "total_variation_rate": "sum over the window of |tau_i(t_k+1) - tau_i(t_k)| divided by the "
-    "window's length (N.m/s).",
+    "window's length (N·m/s).",
     "energy": "integral over the whole run of tau_applied_i(t)^2 dt (N^2.m^2.s), by the rectangle "
     "rule at the sampling period (the torque is held over each period).",
     "saturation_share": "share of samples whose commanded torque exceeds the actuator limit "
@@ -58,7 +58,7 @@ def convergence_time(t, e, tol=1e-3):
 
 
 def chattering(t, tau, t0, t1, cutoff_hz=50.0):
-    """RMS of the torque content above ``cutoff_hz`` over the window (N.m)."""
+    """RMS of the torque content above ``cutoff_hz`` over the window (N·m)."""
     w = _window(t, t0, t1)
     x = tau[w] - tau[w].mean(axis=0)
     if x.shape[0] < 4:
@@ -72,7 +72,7 @@ def chattering(t, tau, t0, t1, cutoff_hz=50.0):
 
 
 def total_variation_rate(t, tau, t0, t1):
-    """Sum of |delta tau| over the window divided by its length (N.m/s)."""
+    """Sum of |delta tau| over the window divided by its length (N·m/s)."""
     w = _window(t, t0, t1)
     x = tau[w]
     span = t[w][-1] - t[w][0] if w.sum() > 1 else np.nan

@@ -188,22 +188,34 @@ def save_figure(fig, path, dpi=120) -> Path:
 
 
 def overview_figure(res):
-    """Tracking error (log scale) and applied torque per joint for one run."""
+    """Tracking error (log scale) and applied torque per joint for one run, every axis labelled
+    with its quantity and unit, the torque limits in the legend."""
     n = res.q.shape[1]
-    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.4), sharex=True, squeeze=False)
     tau_max = res.scenario.tau_max_array()
     for i in range(n):
         ax = axes[0, i]
-        ax.semilogy(res.t, np.abs(res.e[:, i]) + 1e-16, lw=0.8)
-        ax.set_title(f"joint {i + 1}: |e| (rad)")
+        ax.semilogy(
+            res.t,
+            np.abs(res.e[:, i]) + 1e-16,
+            lw=0.8,
+            label=f"|e{i + 1}| = |q{i + 1} − q{i + 1},d|",
+        )
+        ax.set_title(f"joint {i + 1}: tracking error")
+        ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
+        ax.set_xlabel("t (s)")
+        ax.tick_params(labelbottom=True)
         ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
         ax = axes[1, i]
-        ax.plot(res.t, res.tau_applied[:, i], lw=0.6, label="applied")
-        ax.axhline(tau_max[i], color="k", ls=":", lw=0.8)
+        ax.plot(res.t, res.tau_applied[:, i], lw=0.6, label=f"applied τ{i + 1}")
+        ax.axhline(tau_max[i], color="k", ls=":", lw=0.8, label=f"±τ_max = ±{tau_max[i]:g} N·m")
         ax.axhline(-tau_max[i], color="k", ls=":", lw=0.8)
-        ax.set_title(f"joint {i + 1}: torque (N.m)")
+        ax.set_title(f"joint {i + 1}: applied torque")
+        ax.set_ylabel(f"τ{i + 1} (N·m)")
         ax.set_xlabel("t (s)")
         ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
     rm = ", ".join(f"{v:.2e}" for v in res.rmse)
     fig.suptitle(
         f"{res.controller} on {res.plant}: {res.message}; RMSE {res.rmse_window} s = [{rm}] rad"
@@ -670,11 +682,27 @@ def fig_gamma(ctx: _Ctx):
     fig, axes = plt.subplots(3, n, figsize=(15, 10), layout="constrained", squeeze=False)
     for i in range(n):
         sat_iv = intervals(res.t, np.abs(res.tau_cmd[:, i]) > tau_max[i])
+        # whole run on a logarithmic time axis (from the first sample after t = 0): gamma is
+        # active for ~0.1 s of 20 s, which a linear axis shows as a one-pixel spike
         ax = axes[0, i]
-        _line(ax, res.t, g[:, i], color=COLORS["proposed"], lw=1.0)
-        ax.axvspan(lo, hi, color="gold", alpha=0.25, lw=0)
-        ax.set_title(f"joint {i + 1}: γ{i + 1}, whole run (zoom window in yellow)")
+        tpos = res.t > 0
+        early = tpos & (res.t <= 2.0 * hi)  # every sample where gamma moves
+        late = res.t > 2.0 * hi
+        tl, gl = decimate_minmax(res.t[late], g[late, i])
+        ax.plot(
+            np.concatenate([res.t[early], tl]), np.concatenate([g[early, i], gl]),
+            color=COLORS["proposed"], lw=1.0,
+        )  # fmt: skip
+        ax.set_xscale("log")
+        t_first = float(res.t[tpos][0]) if tpos.any() else 1e-3
+        ax.set_xlim(t_first, float(res.t[-1]))
+        ax.axvspan(max(lo, t_first), hi, color="gold", alpha=0.35, lw=0, label="zoom window")
+        ax.set_title(
+            f"joint {i + 1}: γ{i + 1}, whole run (log time axis; zoom window in yellow)",
+            fontsize=10,
+        )
         ax.set_ylabel(f"γ{i + 1} (rad/s)")
+        ax.set_xlabel("t (s, log scale)")
         ax = axes[1, i]
         m = (res.t >= lo) & (res.t <= hi)
         ax.plot(res.t[m], g[m, i], color=COLORS["proposed"], lw=1.2, marker=".", ms=2)
@@ -697,8 +725,9 @@ def fig_gamma(ctx: _Ctx):
             f"joint {i + 1}: |γ{i + 1}| (log); -- threshold, ··· residual level", fontsize=10
         )
         ax.set_ylabel(f"|γ{i + 1}| (rad/s, log scale)")
-        for ax in axes[:, i]:
+        for ax in axes[1:, i]:
             ax.set_xlabel("t (s)")
+        for ax in axes[:, i]:
             ax.grid(True, alpha=0.3)
     what = (
         f"|γ| above threshold {act_iv[0][0]:.3f}-{act_iv[-1][1]:.3f} s"
@@ -968,108 +997,327 @@ def torque_info(ctx: _Ctx) -> dict:
     return info
 
 
+#: Figure 10: the commanded torque is drawn within ±TORQUE_ZOOM_YLIM tau_max; samples beyond are
+#: marked on the axis edge and their peak is written in the panel
+TORQUE_ZOOM_YLIM = 1.3
+
+
+def _saturation_strip(ax, t, sat, dt, color, label=None):
+    """Mark the samples where ``sat`` holds (each sample held for ``dt``, zero-order hold) as a
+    strip just above ``ax`` (axes coordinates 1.0-1.06 in y, outside the data area), so that
+    nothing drawn is covered. Returns the collection, or None when no sample is marked."""
+    ivs = intervals(t, sat)
+    if not ivs:
+        return None
+    return ax.broken_barh(
+        [(a, b - a + dt) for a, b in ivs],
+        (1.0, 0.06),
+        transform=ax.get_xaxis_transform(),
+        facecolors=color,
+        lw=0,
+        label=label,
+        clip_on=False,
+        gid="saturation_strip",
+    )
+
+
+def _clipped_commanded(ax, t, tau_cmd, ylim, color):
+    """The commanded torque within ``±ylim`` (dotted steps); the samples beyond are drawn as
+    triangles on the axis edge. Returns ``(n_off_axis, peak)`` (peak: largest |tau_cmd|)."""
+    ax.plot(
+        t, np.clip(tau_cmd, -ylim, ylim), color=color, lw=0.8, ls=":", drawstyle="steps-post",
+        gid="commanded",
+    )  # fmt: skip
+    off = np.abs(tau_cmd) > ylim
+    if np.any(off):
+        up, dn = off & (tau_cmd > 0), off & (tau_cmd < 0)
+        edge = 0.985 * ylim
+        for sel, y, mk in ((up, edge, "^"), (dn, -edge, "v")):
+            if np.any(sel):
+                ax.plot(
+                    t[sel], np.full(sel.sum(), y), ls="none", marker=mk, ms=3.5, color=color,
+                    gid="off_axis",
+                )  # fmt: skip
+    return int(off.sum()), float(np.abs(tau_cmd).max()) if len(tau_cmd) else 0.0
+
+
 def fig_torques(ctx: _Ctx):
-    """Figure 10: applied torques; zoom where they saturate; steady-state chattering windows."""
+    """Figure 10: applied torques per method (one panel each, every method visible); a zoom
+    where some method saturates (applied solid, commanded dotted and clipped to the axes with
+    off-axis samples marked, the method's own saturated samples as a strip); steady-state
+    chattering windows at full resolution."""
     sc = ctx.scenario
     n = sc.n_dof
     tau_max = sc.tau_max_array()
     T = float(ctx.data["ref"].t[-1])
     info = ctx.data["torque_info"]
     ss = info["steady_window"]
-    fig, axes = plt.subplots(4, n, figsize=(15, 15), layout="constrained", squeeze=False)
+    cs = list(ctx.controllers)
+    nc = len(cs)
+    rough = [c for c in cs if c in ("ntsmc", "nftsmc")]
+    smooth = [c for c in cs if c not in rough]
+    steady_rows = [g for g in (rough, smooth) if g]
+    n_rows = 2 * nc + len(steady_rows)
+    ratios = [1.0] * (2 * nc) + [1.35] * len(steady_rows)
+    fig, axes = plt.subplots(
+        n_rows,
+        n,
+        figsize=(15, 2.05 * n_rows + 1.2),
+        layout="constrained",
+        squeeze=False,
+        gridspec_kw={"height_ratios": ratios},
+    )
+    bucket_ms = T / ENVELOPE_BUCKETS * 1e3
     for i in range(n):
         lo, hi, _ = info["saturation_zoom"][i]
-        ivs = info["saturation_union"][i]
-        for c in ctx.controllers:
+        ylim_zoom = TORQUE_ZOOM_YLIM * tau_max[i]
+        for k, c in enumerate(cs):
             r = ctx.res(c)
-            z = 3 if c == "proposed" else 2
-            _envelope(
-                axes[0, i],
-                r.t,
-                r.tau_applied[:, i],
-                COLORS[c],
-                alpha=0.55,
-                upper=False,
-                lw=2.0 if c == "proposed" else 0.9,
-                zorder=z,
+            col = COLORS[c]
+            # --- whole run, this method alone
+            ax = axes[k, i]
+            ax.set_gid(f"whole:{c}:{i}")
+            _envelope(ax, r.t, r.tau_applied[:, i], col, alpha=0.55, upper=False, lw=0.9)
+            ax.lines[-1].set_label(LABELS[c])
+            ax.set_ylim(-1.15 * tau_max[i], 1.15 * tau_max[i])
+            ax.set_xlim(0.0, T)
+            ax.set_title(
+                f"joint {i + 1}, {LABELS[c]}: applied τ{i + 1}, whole run"
+                + (f" (band: min-max per {bucket_ms:.0f} ms)" if k == 0 else ""),
+                fontsize=9,
+                color=col,
             )
+            # --- saturation zoom, this method alone
+            ax = axes[nc + k, i]
+            ax.set_gid(f"zoom:{c}:{i}")
             m = (r.t >= lo) & (r.t <= hi)
-            axes[1, i].plot(
-                r.t[m], r.tau_applied[m, i], color=COLORS[c], lw=1.1, drawstyle="steps-post"
+            tz, cmd = r.t[m], r.tau_cmd[m, i]
+            ax.plot(
+                tz, r.tau_applied[m, i], color=col, lw=1.1, drawstyle="steps-post",
+                label=LABELS[c],
+            )  # fmt: skip
+            n_off, peak = _clipped_commanded(ax, tz, cmd, ylim_zoom, col)
+            sat = np.abs(cmd) > tau_max[i]
+            _saturation_strip(ax, tz, sat, sc.time.sample_time_s, "0.35")
+            ax.set_xlim(lo, hi)
+            ax.set_ylim(-ylim_zoom, ylim_zoom)
+            share = float(sat.mean()) if sat.size else 0.0
+            note = f"saturated {100 * share:.0f} % of samples"
+            if n_off:
+                note += f"; τ_cmd off-axis: {n_off} sample{'s' if n_off > 1 else ''}, "
+                note += f"peak {peak:.3g} N·m"
+            ax.set_title(
+                f"joint {i + 1}, {LABELS[c]}: saturation zoom {lo:.3f}-{hi:.3f} s\n{note}",
+                fontsize=8.5, color=col, pad=9,
+            )  # fmt: skip
+            for row in (k, nc + k):
+                for s in (1, -1):
+                    axes[row, i].axhline(s * tau_max[i], color="k", ls="--", lw=0.8)
+        # --- steady state, full resolution
+        for g, group in enumerate(steady_rows):
+            ax = axes[2 * nc + g, i]
+            ax.set_gid(f"steady:{g}:{i}")
+            for j, c in enumerate(group):
+                r = ctx.res(c)
+                m = (r.t >= ss[0]) & (r.t <= ss[1])
+                # the first of a group wide and translucent, the next thin on top: where the two
+                # coincide both stay visible
+                wide = j == 0 and len(group) > 1
+                ax.plot(
+                    r.t[m], r.tau_applied[m, i], color=COLORS[c], lw=3.0 if wide else 0.9,
+                    alpha=0.45 if wide else 1.0, drawstyle="steps-post", zorder=2 + j,
+                    label=LABELS[c],
+                )  # fmt: skip
+            names = " and ".join(
+                LABELS[c] + (" (wide)" if j == 0 and len(group) > 1 else "")
+                for j, c in enumerate(group)
             )
-            axes[1, i].plot(
-                r.t[m], r.tau_cmd[m, i], color=COLORS[c], lw=0.8, ls=":", drawstyle="steps-post"
-            )
-            m = (r.t >= ss[0]) & (r.t <= ss[1])
-            axes[2, i].plot(
-                r.t[m], r.tau_applied[m, i], color=COLORS[c], lw=0.9, drawstyle="steps-post"
-            )
-            if c in ("gntsmc", "proposed"):
-                axes[3, i].plot(
-                    r.t[m], r.tau_applied[m, i], color=COLORS[c], lw=1.0, drawstyle="steps-post"
+            ax.set_title(f"joint {i + 1}: steady state {ss[0]:g}-{ss[1]:g} s, {names}", fontsize=9)
+            ax.set_xlim(ss[0], ss[1])
+            ax.legend(fontsize=7.5, loc="upper right")
+        if ctx.data.get("torque_info", {}).get("saturation_union", [[]] * n)[i] == []:
+            for k in range(nc):
+                axes[nc + k, i].set_title(
+                    f"joint {i + 1}, {LABELS[cs[k]]}: no saturation; {lo:g}-{hi:g} s shown",
+                    fontsize=9,
                 )
-        for row in (0, 1):
-            for s in (1, -1):
-                axes[row, i].axhline(s * tau_max[i], color="k", ls="--", lw=0.9)
-        axes[0, i].set_title(
-            f"joint {i + 1}: applied torque, whole run (band: min-max per "
-            f"{T / ENVELOPE_BUCKETS * 1e3:.0f} ms)",
-            fontsize=10,
-        )
-        _shade(axes[1, i], [(a, b) for a, b in ivs if b >= lo and a <= hi], alpha=0.15)
-        axes[1, i].set_xlim(lo, hi)
-        axes[1, i].set_ylim(-1.3 * tau_max[i], 1.3 * tau_max[i])
-        if ivs:
-            extra = f"; +{len(ivs) - 1} later interval(s)" if len(ivs) > 1 else ""
-            axes[1, i].set_title(
-                f"joint {i + 1}: saturation zoom {lo:.3f}-{hi:.3f} s{extra}\n"
-                "(solid applied, ··· commanded, grey: some |τ_cmd| > τ_max)",
-                fontsize=10,
-            )
-        else:
-            axes[1, i].set_title(f"joint {i + 1}: no saturation; 0-{hi:g} s shown", fontsize=10)
-        axes[2, i].set_title(
-            f"joint {i + 1}: steady state {ss[0]:g}-{ss[1]:g} s, all four (chattering)",
-            fontsize=10,
-        )
-        axes[3, i].set_title(f"joint {i + 1}: same window, GNTSMC and Proposed only", fontsize=10)
         for ax in axes[:, i]:
             ax.set_xlabel("t (s)")
-            ax.set_ylabel(f"τ{i + 1} (N.m)")
+            ax.set_ylabel(f"τ{i + 1} (N·m)")
             ax.grid(True, alpha=0.3)
             ax.xaxis.set_major_locator(MaxNLocator(6))
-    h = _legend_handles(ctx.controllers, ref=False)
-    h.append(Line2D([], [], color="k", ls="--", lw=0.9, label="±τ_max"))
-    axes[0, 0].legend(handles=h, fontsize=8, loc="upper right")
-    fig.suptitle(f"Figure 10 (paper §4): control inputs, {PLANT_LABELS[ctx.primary]}")
+    h = _legend_handles(cs, ref=False)
+    h += [
+        Line2D([], [], color="k", ls="--", lw=0.8, label="±τ_max (saturation limit)"),
+        Line2D([], [], color="0.3", lw=1.1, label="applied (saturated) torque"),
+        Line2D([], [], color="0.3", lw=0.8, ls=":", label="commanded torque (zoom rows)"),
+        Line2D(
+            [],
+            [],
+            color="0.3",
+            ls="none",
+            marker="^",
+            ms=4,
+            label=f"commanded beyond ±{TORQUE_ZOOM_YLIM:g} τ_max (off-axis)",
+        ),  # fmt: skip
+        Patch(color="0.35", label="strip above a zoom: that method's |τ_cmd| > τ_max"),
+    ]
+    fig.legend(handles=h, loc="outside lower center", ncol=5, fontsize=9)
+    fig.suptitle(
+        f"Figure 10 (paper §4): control inputs, {PLANT_LABELS[ctx.primary]}: rows 1-{nc} whole "
+        f"run, rows {nc + 1}-{2 * nc} saturation zoom, then steady state",
+    )
     return fig
 
 
+#: Figure A1: the bucket (s) over which the switching-sequence agreement of the two plants'
+#: runs is measured
+SYNC_BUCKET_S = 0.1
+
+
+def _sliding_variable(res):
+    """The controller's sliding variable (``S`` of the proposed law, ``s`` of the baselines), or
+    None."""
+    for key in ("S", "s"):
+        v = res.internals.get(key)
+        if v is not None and v.size:
+            return v
+    return None
+
+
+def plant_sync_info(ctx: _Ctx) -> dict:
+    """Per controller and joint, per :data:`SYNC_BUCKET_S` bucket: the share of samples where
+    ``sign(s)`` of the closed-form run differs from that of the MuJoCo run, and the largest
+    ``|q_cf - q_mj|``. The step plateaus of Figure A1 are where these shares are 0 (the two runs'
+    discrete switching sequences coincide) or not; ``levels`` summarises them (median of the
+    per-bucket maxima, locked: share 0, unlocked: share >= 0.05)."""
+    cmp = ctx.data.get("plant_cmp", {})
+    K = ctx.scenario.time.sample_time_s
+    per = max(1, int(round(SYNC_BUCKET_S / K)))
+    out = {}
+    for c in ctx.controllers:
+        if c not in cmp:
+            continue
+        sa, sb = (
+            _sliding_variable(ctx.runs[("closed-form", c)]),
+            _sliding_variable(ctx.runs[("mujoco", c)]),
+        )
+        if sa is None or sb is None:
+            continue
+        m = min(len(sa), len(sb), len(cmp[c]["t"]))
+        nb = m // per
+        if nb == 0:
+            continue
+        sl = slice(0, nb * per)
+        mism = (np.sign(sa[sl]) != np.sign(sb[sl])).reshape(nb, per, -1).mean(axis=1)
+        dqmax = cmp[c]["dq"][sl].reshape(nb, per, -1).max(axis=1)
+        tc = cmp[c]["t"][sl].reshape(nb, per)[:, per // 2]
+        levels = []
+        for j in range(mism.shape[1]):
+            # over the RMSE window only: in the transient both runs are far from the surface
+            w0, w1 = ctx.scenario.metrics.rmse_window_s
+            steady = (tc >= w0) & (tc <= w1)
+            lock = steady & (mism[:, j] == 0.0)
+            unlock = steady & (mism[:, j] >= 0.05)
+            levels.append(
+                {
+                    "locked_median": float(np.median(dqmax[lock, j])) if lock.any() else math.nan,
+                    "unlocked_median": float(np.median(dqmax[unlock, j]))
+                    if unlock.any()
+                    else math.nan,
+                    "locked_share": float(lock.mean()),
+                }
+            )
+        out[c] = {"t": tc, "mismatch": mism, "dq_max": dqmax, "levels": levels}
+    return out
+
+
 def fig_plants(ctx: _Ctx):
-    """Closed-form vs MuJoCo: |q_cf − q_mj| per joint (log)."""
+    """Closed-form vs MuJoCo: |q_cf − q_mj| per joint (log); below, the share of samples per
+    bucket where the Proposed runs' sliding variables S differ in sign between the plants (the
+    cause of the step plateaus of the Proposed curve, see :func:`plant_sync_info`)."""
     n = ctx.scenario.n_dof
     cmp = ctx.data["plant_cmp"]
-    fig, axes = plt.subplots(1, n, figsize=(15, 4.6), layout="constrained", squeeze=False)
+    sync = plant_sync_info(ctx)
+    rows = 2 if "proposed" in sync else 1
+    fig, axes = plt.subplots(
+        rows, n, figsize=(15, 4.6 + 2.6 * (rows - 1)), layout="constrained", squeeze=False,
+        sharex="col", gridspec_kw={"height_ratios": [1.8, 1.0][:rows]},
+    )  # fmt: skip
     vals = []
     for i in range(n):
         ax = axes[0, i]
         for c in ctx.controllers:
             t, dq = cmp[c]["t"], np.maximum(cmp[c]["dq"][:, i], 1e-18)
             _envelope(ax, t, dq, COLORS[c], alpha=0.2)
+            ax.lines[-1].set_label(LABELS[c])
             vals.append(dq)
         ax.set_yscale("log")
         ax.set_xlabel("t (s)")
         ax.set_ylabel(f"|q{i + 1},cf − q{i + 1},mj| (rad, log scale)")
         ax.set_title(f"joint {i + 1} (line: max per bucket, band: min-max)", fontsize=10)
         ax.grid(True, alpha=0.3)
+        ax.tick_params(labelbottom=True)
+        if rows > 1:
+            ax = axes[1, i]
+            sp = sync["proposed"]
+            ax.step(
+                sp["t"], 100.0 * sp["mismatch"][:, i], where="mid", color=COLORS["proposed"],
+                lw=1.4, label="Proposed",
+            )  # fmt: skip
+            ax.set_ylim(-3, 103)
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel(f"sign(S{i + 1}) differs (% of samples)", fontsize=9)
+            ax.set_title(
+                f"joint {i + 1}, Proposed: sign(S{i + 1}) closed-form ≠ MuJoCo, "
+                f"per {SYNC_BUCKET_S * 1e3:.0f} ms",
+                fontsize=9,
+            )
+            ax.grid(True, alpha=0.3)
     lo = _log_floor(vals, 1e-15)
     for ax in axes[0]:
         ax.set_ylim(bottom=max(lo, 1e-15))
     axes[0, 0].legend(handles=_legend_handles(ctx.controllers, ref=False), fontsize=8)
-    fig.suptitle(
-        "Figure A1 (not in the paper): joint-angle difference, closed-form vs MuJoCo plant"
-    )
+    title = "Figure A1 (not in the paper): joint-angle difference, closed-form vs MuJoCo plant"
+    if "proposed" in sync:
+        title += (
+            "\nProposed: the difference is small while both runs switch −ΔW̄ sign(S) at the same "
+            "samples (lower row at 0 %), large while they do not"
+        )
+    fig.suptitle(title)
     return fig
+
+
+def _plateau_caption(ctx: _Ctx) -> str:
+    """Figure A1's explanation of the Proposed curve's step plateaus, with this run's numbers."""
+    sync = plant_sync_info(ctx)
+    if "proposed" not in sync:
+        return ""
+    lv = sync["proposed"]["levels"]
+    w0, w1 = ctx.scenario.metrics.rmse_window_s
+    r = ctx.runs[("closed-form", "proposed")]
+    S = _sliding_variable(r)[(r.t >= w0) & (r.t <= w1)]
+    flips = (np.diff(np.sign(S), axis=0) != 0).mean(axis=0) if len(S) > 1 else np.zeros(1)
+    s_max = float(np.abs(S).max()) if S.size else math.nan
+    per = "; ".join(
+        f"joint {j + 1}: {_sci_html(v['locked_median'], 1)} rad locked "
+        f"({100 * v['locked_share']:.0f} % of the buckets) vs "
+        f"{_sci_html(v['unlocked_median'], 1)} rad unlocked"
+        for j, v in enumerate(lv)
+    )
+    return (
+        " The step plateaus of the Proposed curve are the discrete reaching term "
+        f"−ΔW̄ sign(S) of the proposed law: |S| stays below {_sci_html(s_max, 1)} over "
+        f"{w0:g}-{w1:g} s and changes sign on {100 * flips.min():.0f}-{100 * flips.max():.0f} % "
+        "of the samples, and the two runs' switching sequences either coincide or not. Lower row: "
+        f"the share of samples per {SYNC_BUCKET_S * 1e3:.0f} ms bucket where sign(S) differs "
+        "between the plants. Where it is 0 the runs differ only by the plants' own integration "
+        "difference; once one run's S crosses 0 at a different sample the sequences decorrelate "
+        "and the difference jumps to the size of the switching limit cycle, until they lock "
+        f"again. Medians of the per-bucket maxima over {w0:g}-{w1:g} s: {per}. Neither "
+        "decimation (the band is the min-max of every sample) nor MuJoCo's friction (its model "
+        "carries none; the plant applies it) is the cause."
+    )
 
 
 # ------------------------------------------------------------------------------ tables
@@ -1438,7 +1686,7 @@ def _agreement(ctx: _Ctx) -> list[dict]:
         fac = rough / smooth
         holds = bool(np.all(fac > 3))
         txt = (
-            f"Chattering (RMS of torque above {sc.metrics.chattering_cutoff_hz:g} Hz, N.m), joints 1-{n}: "
+            f"Chattering (RMS of torque above {sc.metrics.chattering_cutoff_hz:g} Hz, N·m), joints 1-{n}: "
             + "; ".join(f"{LABELS[c]} " + "/".join(_fmt(v) for v in ch[c]) for c in order)
             + ". "
         )
@@ -1464,7 +1712,7 @@ def _agreement(ctx: _Ctx) -> list[dict]:
     if "proposed" in en and len(en) > 1:
         lowest = [i for i in range(n) if all(en["proposed"][i] <= en[c][i] for c in cs)]
         txt = (
-            f"Control energy ∫τ² dt (N²m²s), joints 1-{n}: "
+            f"Control energy ∫τ² dt ((N·m)²·s), joints 1-{n}: "
             + "; ".join(f"{LABELS[c]} " + "/".join(_fmt(v, ".4g") for v in en[c]) for c in cs)
             + ". "
         )
@@ -1791,8 +2039,8 @@ _FIGURES = {
     "figure07_joints": (fig_joints, 0.9),
     "figure08_errors": (fig_errors, 3.0),
     "figure09_rmse": (fig_rmse, 0.9),
-    "figure10_torques": (fig_torques, 2.8),
-    "figureA1_plants": (fig_plants, 1.0),
+    "figure10_torques": (fig_torques, 5.0),
+    "figureA1_plants": (fig_plants, 1.6),
 }
 _WORKER_STATE: tuple | None = None
 
@@ -2077,7 +2325,8 @@ def _tables_and_html(ctx: _Ctx, pngs, agreement):
         _img(
             pngs["figure05_gamma"],
             "Figure 5",
-            f"Figure 5. Auxiliary states γ of eq. (31) (proposed controller, {pl}); top: whole run, bottom: zoom "
+            f"Figure 5. Auxiliary states γ of eq. (31) (proposed controller, {pl}); top: whole run on a logarithmic time axis "
+            "(γ moves for about 0.1 s of the run; the zoom window is yellow), middle: zoom "
             f"{gi['zoom'][0]:.3f}-{gi['zoom'][1]:.3f} s on where γ ≠ 0, i.e. |γ| above {gi['threshold']:.2g} rad/s (10× its residual level over the last 10 % of the run); "
             "bottom: |γ| on a log scale. Grey: samples where "
             "that joint's commanded torque exceeds its limit (Δτ ≠ 0 drives γ).",
@@ -2172,10 +2421,14 @@ def _tables_and_html(ctx: _Ctx, pngs, agreement):
         _img(
             pngs["figure10_torques"],
             "Figure 10",
-            f"Figure 10. Applied (saturated) torques, {pl}. Rows: whole run (min/max per bucket); zoom where some method's "
-            f"commanded torque exceeds the limit, detected from τ<sub>cmd</sub> vs ±τ<sub>max</sub> ({zooms}), with the commanded "
-            f"torque dotted; a steady-state window {ti['steady_window'][0]:g}-{ti['steady_window'][1]:g} s at full resolution "
-            "(zero-order hold steps), all methods and GNTSMC/Proposed only.",
+            f"Figure 10. Applied (saturated) torques, {pl}, one panel per method, so that no method hides another. "
+            "Rows 1-4: whole run (min/max band per bucket). Rows 5-8: zoom where some method's "
+            f"commanded torque exceeds the limit, detected from τ<sub>cmd</sub> vs ±τ<sub>max</sub> ({zooms}): applied torque solid, "
+            f"commanded torque dotted, drawn within ±{TORQUE_ZOOM_YLIM:g} τ<sub>max</sub>; commanded samples beyond are triangles on the "
+            "axis edge, their count and peak in the panel title with the share of saturated samples; the grey strip above each zoom marks "
+            "that method's own saturated samples (|τ<sub>cmd</sub>| &gt; τ<sub>max</sub>). "
+            f"Last rows: the steady-state window {ti['steady_window'][0]:g}-{ti['steady_window'][1]:g} s at full resolution "
+            "(zero-order hold steps), NTSMC (wide, translucent) with NFTSMC, and GNTSMC (wide, translucent) with Proposed.",
         )
     )
     H.append("<h3>Control-signal measures per method and joint</h3>")
@@ -2232,9 +2485,9 @@ def _tables_and_html(ctx: _Ctx, pngs, agreement):
                 "plant",
                 "method",
                 "joint",
-                "chattering (N.m)",
-                "total variation rate (N.m/s)",
-                "energy (N²m²s)",
+                "chattering (N·m)",
+                "total variation rate (N·m/s)",
+                "energy ((N·m)²·s)",
                 "time in saturation",
                 "max |e| in window (rad)",
                 "RMSE (rad)",
@@ -2358,7 +2611,8 @@ def _tables_and_html(ctx: _Ctx, pngs, agreement):
                     pngs["figureA1_plants"],
                     "Figure A1",
                     "Figure A1 (not in the paper). |q<sub>closed-form</sub> − q<sub>MuJoCo</sub>| per joint for each method: "
-                    "the same controllers and scenario on the two plant implementations.",
+                    "the same controllers and scenario on the two plant implementations."
+                    + _plateau_caption(ctx),
                 )
             )
     # ---------------------------------------------------------------- agreement

@@ -22,7 +22,7 @@ the scenario was loaded from a file.
 
 Conventions: SI units, angles in radians, time in seconds; joint indices are 0-based; the
 torque limits are symmetric, ``tau_min = -tau_max`` (section 4: ``tau_min = [-35, -55, -30]``,
-``tau_max = [35, 55, 30]`` N.m). The plant is eq. (25) with friction and disturbance,
+``tau_max = [35, 55, 30]`` N·m). The plant is eq. (25) with friction and disturbance,
 ``M qdd + C qd + G + tau_F = tau - tau_d`` (see :mod:`tdsmc.plant`).
 """
 
@@ -298,7 +298,7 @@ class UncertaintySection(_Model):
 
 
 class LimitsSection(_Model):
-    """``[limits]``: symmetric actuator saturation, ``-tau_max <= tau <= tau_max`` (N.m)."""
+    """``[limits]``: symmetric actuator saturation, ``-tau_max <= tau <= tau_max`` (N·m)."""
 
     tau_max: _vec(Pos, what="one per joint") = (35.0, 55.0, 30.0)
 
@@ -338,7 +338,7 @@ _PAPER_DESCRIPTION = (
     "Section 4 of the paper: 3-DOF SAMSUNG FARA AT2 (fara_at2.md) tracking "
     "X = 0.43 + 0.02 sin t, Y = 0.1 sin t, Z = 0.26 + 0.1 cos 0.5t for 20 s at 1 ms, "
     "with viscous + Coulomb friction, sinusoidal disturbance, 0.85-scaled nominal model "
-    "for the baselines and torque limits +-[35, 55, 30] N.m."
+    "for the baselines and torque limits +-[35, 55, 30] N·m."
 )
 
 
