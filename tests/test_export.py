@@ -312,3 +312,14 @@ def test_cli_export_writes_the_real_robot(tmp_path, pin):
     np.testing.assert_array_equal(m.dof_frictionloss, COULOMB)
     for text in (urdf.read_text(), mjcf.read_text()):
         assert "1000000" not in text and "1000.0" not in text  # no placeholder limits left
+
+
+def test_default_joint_range_needs_a_reachable_path():
+    short_arm = dataclasses.replace(FaraAT2Params(), a2=0.05, d4=0.05, a3=0.01)
+    with pytest.raises(ValueError, match="out of reach of this arm; pass JointProperties"):
+        export.to_urdf(short_arm)
+    jp = dataclasses.replace(JointProperties.paper(), q_min=(-1.0,) * 3, q_max=(1.0,) * 3)
+    m = mujoco.MjModel.from_xml_string(export.to_mjcf(short_arm, joints=jp))
+    np.testing.assert_array_equal(m.jnt_range, [[-1.0, 1.0]] * 3)
+    # the rigid-body model ignores the joint properties altogether
+    assert export.to_mjcf(rigid_only=True, joints=jp) == export.to_mjcf(rigid_only=True)
