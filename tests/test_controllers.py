@@ -261,13 +261,14 @@ def _nominal_model(scenario, name, q, qd):
 @pytest.mark.parametrize("name", ALL)
 def test_step_reproduces_simulate_bit_for_bit(paper_runs, scenario, name):
     """Feed ``step`` the recorded states and references of the first 200 samples (the
-    saturated start included): every commanded torque equals the compiled loop's exactly, and
-    ``step`` never modifies the state it is given."""
+    saturated start included): every applied torque (the default) and commanded torque
+    (``returns="commanded"``) equals the compiled loop's exactly, and ``step`` never modifies
+    the state it is given."""
     r = paper_runs[name]
     ctrl = resolve(name)
     K = scenario.time.sample_time_s
     tau_max = scenario.tau_max_array()
-    fast = ctrl.make_step(3, sample_time=K, tau_max=tau_max)
+    fast = ctrl.make_step(3, sample_time=K, tau_max=tau_max, returns="commanded")
     state = ctrl.init(3)
     state_fast = ctrl.init(3)
     for k in range(200):
@@ -279,9 +280,9 @@ def test_step_reproduces_simulate_bit_for_bit(paper_runs, scenario, name):
         )
         assert np.array_equal(state, before)  # input not mutated
         assert new_state is not state
-        assert np.array_equal(tau, r.tau_cmd[k]), k
+        assert np.array_equal(tau, r.tau_applied[k]), k
         tau_f, state_fast = fast(state_fast, r.t[k], r.q[k], r.qd[k], ref, M0=M0, h0=h0)
-        assert np.array_equal(tau_f, tau) and np.array_equal(state_fast, new_state)
+        assert np.array_equal(tau_f, r.tau_cmd[k]) and np.array_equal(state_fast, new_state)
         state = new_state
     if name == "proposed":  # the saturated start is in the compared window
         assert np.any(np.abs(r.tau_cmd[:200]) > tau_max)

@@ -51,7 +51,7 @@ def test_zero_order_hold_matches_manual_loop(short):
     ref = make_reference(sc)
     robot = sc.robot_model()
     params = ProposedParams()
-    step = params.make_step(3, sample_time=1e-3, tau_max=sc.tau_max_array())
+    step = params.make_step(3, sample_time=1e-3, tau_max=sc.tau_max_array(), returns="commanded")
     state = params.init(3)
     q, qd = r.q[0].copy(), r.qd[0].copy()
     vis, cou = sc.friction_arrays()

@@ -11,6 +11,9 @@ model-free law ignores them. The simulator calls the kernels from its compiled l
 
 from __future__ import annotations
 
+import math
+import operator
+import re
 import weakref
 from typing import Annotated, ClassVar
 
@@ -26,23 +29,131 @@ PerJoint = PositiveFloat | Annotated[tuple[PositiveFloat, ...], Field(min_length
 
 
 class ControllerError(ValueError):
-    """Invalid controller parameters; the message names the field, the value and the condition."""
+    """Invalid controller parameters or step inputs; the message names the field or argument,
+    the value and what was expected, one line per problem."""
+
+
+class StepInputError(ControllerError, TypeError):
+    """An argument of a step function (``state``, ``t``, ``q``, ``qd``, ``ref``, ``M0``, ``h0``)
+    of the wrong type, shape or dtype, or not finite. Both a ``ValueError`` and a ``TypeError``."""
+
+
+class StepOutputError(ControllerError, ArithmeticError):
+    """The control law's torque or new state is not finite for finite inputs (inputs far outside
+    the law's numerical range). Nothing is returned; the caller's state is unchanged."""
+
+
+#: pydantic error types -> what was expected, in plain words
+_EXPECTED = {
+    "finite_number": "a finite number",
+    "float_type": "a number",
+    "float_parsing": "a number",
+    "int_type": "an integer",
+    "int_parsing": "an integer",
+    "int_from_float": "an integer",
+    "bool_type": "true or false",
+    "bool_parsing": "true or false",
+    "string_type": "a string",
+    "tuple_type": "a list of numbers",
+    "list_type": "a list",
+    "missing": "a value (required)",
+}
+_TYPE_ERRORS = {"float_type", "float_parsing", "int_type", "int_parsing", "tuple_type", "list_type"}
+_BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def _expected(e: dict) -> str:
+    ctx = e.get("ctx") or {}
+    kind = e["type"]
+    for key, op in _BOUNDS.items():
+        if key in ctx and kind.startswith(("greater", "less")):
+            bound = ctx[key]
+            if isinstance(bound, float) and bound.is_integer():
+                bound = int(bound)
+            return f"a number {op} {bound}"
+    if kind == "literal_error":
+        return str(ctx.get("expected", "?"))
+    if kind == "too_short":
+        return f"at least {ctx.get('min_length', 1)} value(s)"
+    if kind == "too_long":
+        return f"at most {ctx.get('max_length', '?')} value(s)"
+    if kind in _EXPECTED:
+        return _EXPECTED[kind]
+    return str(e.get("msg", kind)).removeprefix("Input should be ")  # pragma: no cover
+
+
+def _short_repr(value, limit: int = 80) -> str:
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001  (a user object whose repr fails)
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def format_validation_error(model: str, err: ValidationError) -> str:
-    """One line per problem: ``<Model>.<field>: got <value>; expected <condition>``."""
+    """One line per problem: ``<Model>.<field>: got <value>; expected <condition>``.
+
+    A per-joint gain (one number or one per joint) is a union for pydantic, which reports each
+    alternative; only the one the value was meant as is shown (a number for a number, the
+    list's entries for a list), with entries named ``field[i]``.
+    """
+    by_field: dict[str, list[tuple[str | None, dict]]] = {}
     lines = []
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"]) or "(model)"
-        if e["type"] == "extra_forbidden":
-            lines.append(f"{model}.{loc}: unknown parameter")
-        elif e["type"] == "value_error" and not e["loc"]:
-            # a model validator's own message (the paper's conditions), already of the form
-            # "<Model>.<field>: got <value>; expected <condition>"
-            lines.append(str(e["ctx"]["error"]))
-        else:
-            lines.append(f"{model}.{loc}: got {e.get('input')!r}; expected {e['msg']}")
+        loc = e["loc"]
+        if not loc:
+            if e["type"] == "value_error":
+                # a model validator's own message (the paper's conditions), already of the form
+                # "<Model>.<field>: got <value>; expected <condition>"
+                lines.append(str(e["ctx"]["error"]))
+            else:  # pragma: no cover
+                lines.append(f"{model}: got {_short_repr(e.get('input'))}; expected {_expected(e)}")
+            continue
+        field = str(loc[0])
+        tag = next((x for x in loc[1:] if isinstance(x, str)), None)  # the union alternative
+        by_field.setdefault(field, []).append((tag, e))
+    for field, errs in by_field.items():
+        if errs[0][1]["type"] == "extra_forbidden":
+            lines.append(f"{model}.{field}: unknown parameter")
+            continue
+        tags = {tag for tag, _ in errs}
+        if len(tags) > 1:  # a union: keep the alternative matching the value's kind
+            value = errs[0][1].get("input")
+            as_list = isinstance(value, (list, tuple))
+            chosen = [(t, e) for t, e in errs if (t or "").startswith(("tuple", "list")) == as_list]
+            if all(e["type"] in _TYPE_ERRORS and len(e["loc"]) == 2 for _, e in chosen):
+                lines.append(f"{model}.{field}: got {_short_repr(value)}; expected a number or a "
+                             "list of numbers (one per joint)")  # fmt: skip
+                continue
+            errs = chosen
+        for _, e in errs:
+            index = "".join(f"[{x}]" for x in e["loc"][1:] if isinstance(x, int))
+            lines.append(
+                f"{model}.{field}{index}: got {_short_repr(e.get('input'))}; expected {_expected(e)}"
+            )
     return "\n".join(lines)
+
+
+def _failed_fields(err: ValidationError) -> set[str]:
+    return {str(e["loc"][0]) for e in err.errors() if e["loc"]}
+
+
+def _conditions_without(cls, data: dict, failed: set[str]) -> list[str]:
+    """The model conditions (the paper's) that the fields other than ``failed`` break.
+
+    Pydantic checks them only once every field is valid; checking them with the failed fields
+    at their defaults reports every problem at once. A condition that names a failed field is
+    left out (it would be about the default, not the user's value).
+    """
+    rest = {k: v for k, v in data.items() if k not in failed}
+    probe = object.__new__(cls)
+    try:
+        BaseModel.__init__(probe, **rest)
+    except ValidationError as err:
+        lines = format_validation_error(cls.__name__, err).splitlines()
+        names = [re.compile(rf"(?<![\w.]){re.escape(f)}\b|\.{re.escape(f)}\b") for f in failed]
+        return [ln for ln in lines if not any(rx.search(ln) for rx in names)]
+    return []
 
 
 class ControllerParams(BaseModel):
@@ -63,7 +174,12 @@ class ControllerParams(BaseModel):
         try:
             super().__init__(**data)
         except ValidationError as err:
-            raise ControllerError(format_validation_error(type(self).__name__, err)) from None
+            model = type(self).__name__
+            lines = format_validation_error(model, err).splitlines()
+            failed = _failed_fields(err)
+            if failed:  # the paper's conditions run only on valid fields: check the others too
+                lines += _conditions_without(type(self), data, failed)
+            raise ControllerError("\n".join(lines)) from None
 
     # -- to be provided by subclasses --------------------------------------------------------
     def pack(self, n_dof: int, sample_time: float, tau_max) -> np.ndarray:  # pragma: no cover
@@ -91,72 +207,354 @@ class ControllerParams(BaseModel):
 
     def init(self, n_dof: int) -> np.ndarray:
         """A fresh controller state (all zeros: no history, gamma = 0, integrators empty)."""
-        return np.zeros(self.state_size(n_dof))
+        problem = _check_n_dof(n_dof)
+        if problem:
+            raise ControllerError(f"{type(self).__name__}.init: {problem}")
+        return np.zeros(self.state_size(operator.index(n_dof)))
 
-    def step(self, state, t, q, qd, ref, *, sample_time=1e-3, tau_max=None, M0=None, h0=None):
-        """One control sample from plain Python: ``(tau_cmd, new_state)``.
+    def step(self, state, t, q, qd, ref, *, sample_time=1e-3, tau_max=None, M0=None, h0=None,
+             returns="applied"):  # fmt: skip
+        """One control sample from plain Python: ``(tau, new_state)``, ``tau`` in N·m.
 
-        ``ref = (q_ref, qd_ref, qdd_ref)``. ``tau_max`` (needed by laws that know their
-        actuator limits) defaults to no limit. ``M0, h0`` are the nominal model terms for
-        model-based laws. The input ``state`` is not modified. The function :meth:`make_step`
-        returns is built once per (number of joints, ``sample_time``, ``tau_max``) and reused;
-        calling it directly skips that lookup.
+        The same as ``self.make_step(len(q), sample_time=..., tau_max=..., returns=...)`` called
+        with ``(state, t, q, qd, ref, M0, h0)`` (see :meth:`make_step` for the arguments, the
+        checks and which torque is returned: by default the applied, saturated one of
+        eq. 33); the number of joints is ``len(q)``. The step function is built once per
+        (number of joints, ``sample_time``, ``tau_max``, ``returns``) and reused, so calling
+        :meth:`make_step`'s function directly only skips that lookup.
         """
-        n = len(q)
-        key = (n, float(sample_time),
-               None if tau_max is None else np.asarray(tau_max, dtype=np.float64).tobytes())  # fmt: skip
+        try:
+            n = len(q)
+        except Exception:  # noqa: BLE001  (no length: reported below)
+            n = None
+        tm = tau_max
+        if tm.__class__ is np.ndarray:
+            tm = (tm.ndim, tm.dtype.num, tm.tobytes())
+        elif tm is not None and tm.__class__ is not tuple:
+            try:
+                a = np.asarray(tm)
+                tm = (a.ndim, a.dtype.num, a.tobytes())
+            except Exception:  # noqa: BLE001  (make_step reports it)
+                tm = []  # unhashable: never cached
         cache = _STEP_CACHES.get(id(self))
         if cache is None:
             cache = _step_cache(self)
-        fn = cache.get(key)
-        if fn is None:
-            fn = self.make_step(n, sample_time=sample_time, tau_max=tau_max)
-            if len(cache) >= _STEP_CACHE_SIZE:
-                cache.clear()
+        key = (n, sample_time.__class__, sample_time, tm, returns)
+        try:
+            fn = cache[key]
+        except (KeyError, TypeError):  # not built yet, or an unhashable argument
+            fn = self._new_step(cache, key, n, q, sample_time, tau_max, returns)
+        return fn(state, t, q, qd, ref, M0, h0)
+
+    def _new_step(self, cache, key, n, q, sample_time, tau_max, returns):
+        """:meth:`step`'s cache miss: build the step function for ``len(q)`` joints and keep it."""
+        if n is None or _check_n_dof(n) or getattr(q, "ndim", 1) != 1:
+            raise StepInputError(
+                f"q: got {_describe(q)}; expected a vector of 1 to {MAX_N_DOF} joint positions"
+                " (rad), one per joint"
+            )
+        try:
+            fn = self.make_step(n, sample_time=sample_time, tau_max=tau_max, returns=returns)
+        except ControllerError as e:
+            if "n_dof" not in str(e):
+                raise
+            raise StepInputError(f"q: got {n} joint positions, so n_dof = {n}; but\n{e}") from None
+        if len(cache) >= _STEP_CACHE_SIZE:
+            cache.clear()
+        try:
             cache[key] = fn
-        return fn(state, t, q, qd, ref, M0=M0, h0=h0)
+        except TypeError:  # an unhashable tau_max or sample_time that make_step accepted
+            pass
+        return fn
 
-    def make_step(self, n_dof: int, *, sample_time=1e-3, tau_max=None):
-        """Return ``step(state, t, q, qd, ref, M0=None, h0=None) -> (tau_cmd, new_state)``.
+    def make_step(self, n_dof: int, *, sample_time=1e-3, tau_max=None, returns="applied"):
+        """Return ``step(state, t, q, qd, ref, M0=None, h0=None) -> (tau, new_state)``.
 
-        The parameters are packed once; each call copies ``state`` and runs the compiled
-        kernel (a few microseconds, mostly the cost of calling compiled code from Python).
+        ``state`` comes from :meth:`init` (then from the previous call), ``t`` is the sample's
+        time (s), ``q, qd`` the measured joint positions (rad) and velocities (rad/s),
+        ``ref = (q_ref, qd_ref, qdd_ref)`` the reference at ``t``; ``M0, h0`` the nominal
+        inertia J0(q) (n x n) and bias V0 qd + G0 (n) for the model-based laws (NTSMC,
+        NFTSMC, GNTSMC, ctc), ignored by the proposed law. ``sample_time`` is the control period
+        K (s, the TDE delay) and ``tau_max`` the actuator limits (N·m; one number or one per
+        joint; default no limit, ``inf`` allowed).
+
+        ``tau`` is, by default (``returns="applied"``), the torque to send to the actuators:
+        ``tau_applied = tau_SAT(tau_cmd)`` of eq. (33), the commanded torque clipped to
+        ``[-tau_max, tau_max]``, i.e. the torque the proposed law's TDE assumes was applied.
+        ``returns="commanded"`` returns the law's commanded torque ``tau_cmd`` unclipped (to
+        log it, or to saturate it yourself); the state is the same either way.
+
+        Each call is checked before any work, in the same compiled call as the law: every
+        argument must be finite and of the step's own length (``n_dof``; ``state`` of length
+        :meth:`state_size`), or :class:`StepInputError` names it, its shape or values and what
+        was expected (integer arrays and lists are converted; bool, complex, object, strings
+        are not). The input ``state`` is never modified; ``new_state`` is a new array. A law
+        whose torque or new state is not finite (inputs far outside its numerical range)
+        raises :class:`StepOutputError` instead of returning NaN. Typical cost: 2-3 us per call
+        (``benchmarks/bench_step.py``).
         """
-        if tau_max is None:
-            tau_max = np.full(n_dof, np.inf)
-        p = self.pack(n_dof, sample_time, tau_max)
+        name = type(self).__name__
+        problems = []
+        n_problem = _check_n_dof(n_dof)
+        if n_problem:
+            problems.append(f"{name}.make_step.{n_problem}")
+        if isinstance(sample_time, (bool, np.bool_)) or not isinstance(
+            sample_time, (int, float, np.integer, np.floating)
+        ) or not (math.isfinite(sample_time) and sample_time > 0):  # fmt: skip
+            problems.append(f"{name}.make_step.sample_time: got {_short_repr(sample_time)}; "
+                            "expected a finite number > 0 (the control period, s)")  # fmt: skip
+        if returns not in ("applied", "commanded"):
+            problems.append(f"{name}.make_step.returns: got {_short_repr(returns)}; "
+                            "expected 'applied' or 'commanded'")  # fmt: skip
+        if n_problem:
+            raise ControllerError("\n".join(problems))
+        n = operator.index(n_dof)
+        tau_max_vec, tm_problem = _tau_max_vector(tau_max, n)
+        if tm_problem:
+            problems.append(f"{name}.make_step.{tm_problem}")
+        try:
+            p = self.pack(n, float(sample_time), tau_max_vec) if not problems else None
+        except ControllerError as e:
+            problems.append(str(e))
+        if problems:
+            raise ControllerError("\n".join(problems))
+        n_state = self.state_size(n)
+        from ._checked import KERNELS, N_META, checked_step
+
         kernel = type(self).kernel
-        zeros_M = np.zeros((n_dof, n_dof))
-        zeros_h = np.zeros(n_dof)
-        # the kernel's internal signals: written at every call, never returned, so one scratch
-        # array serves every call
-        internals = np.empty((max(len(self.internals), 1), n_dof))
+        n_int = max(len(self.internals), 1)
+        applied = returns == "applied"
+        meta = [n, n_state, self.kernel_id, n_int, 1.0 if applied else 0.0]
+        p_full = np.concatenate([p, tau_max_vec, np.asarray(meta, dtype=np.float64)])
+        assert len(meta) == N_META
+        p_full.flags.writeable = False
+        zeros_M = np.zeros((n, n))
+        zeros_h = np.zeros(n)
+        zeros_M.flags.writeable = zeros_h.flags.writeable = False
         needs = bool(self.uses_model)
-        name = self.name
-        f64 = np.float64
-        asarray = np.asarray
+        inputs = _StepInputs(self.name, n, n_state, needs)
+        if KERNELS.get(self.kernel_id) is not kernel:  # a law of the user's own: checked in Python
+            checked = _python_checked(kernel, p_full, n, n_state, n_int, tau_max_vec, applied)
+        else:
+            checked = checked_step
+        convert = inputs.convert
         empty = np.empty
+        output_error = inputs.output_error
 
         def step(state, t, q, qd, ref, M0=None, h0=None):
             if M0 is None or h0 is None:
                 if needs:
-                    raise ValueError(f"{name}: model-based law needs M0 and h0")
-                M0 = zeros_M if M0 is None else M0
-                h0 = zeros_h if h0 is None else h0
-            new_state = np.array(state, dtype=f64)
-            tau = empty(n_dof)
-            q_ref, qd_ref, qdd_ref = ref
-            kernel(p, new_state, float(t), asarray(q, f64), asarray(qd, f64), asarray(q_ref, f64),
-                   asarray(qd_ref, f64), asarray(qdd_ref, f64), asarray(M0, f64),
-                   asarray(h0, f64), tau, internals)  # fmt: skip
+                    raise StepInputError(inputs.missing_model(M0, h0))
+                if M0 is None:
+                    M0 = zeros_M
+                if h0 is None:
+                    h0 = zeros_h
+            try:
+                if t.__class__ is bool:
+                    raise TypeError
+                q_ref, qd_ref, qdd_ref = ref
+                tau = empty(n)
+                new_state = empty(n_state)
+                code = checked(p_full, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau,
+                               new_state)  # fmt: skip
+            except (TypeError, ValueError):  # a type or layout the compiled call does not take
+                code = -1
+            if code == -1:  # convert what can be converted, name what cannot (outside the except)
+                tau = empty(n)
+                new_state = empty(n_state)
+                code = checked(p_full, *convert(state, t, q, qd, ref, M0, h0), tau, new_state)
+            if code:
+                if code == 1:  # says which argument and why (the compiled call only knows that)
+                    convert(state, t, q, qd, ref, M0, h0)
+                    raise StepInputError("step: an input was rejected")  # pragma: no cover
+                raise output_error(tau, new_state, state, t, q, qd, ref, M0, h0)
             return tau, new_state
 
-        step.packed_params = p
+        step.packed_params = p_full[: len(p)]
+        step.n_dof = n
+        step.returns = returns
+        step.__doc__ = (
+            f"One checked sample of {name} for {n} joints: (state, t, q, qd, ref, M0=None, "
+            f"h0=None) -> (tau, new_state); tau is the {returns} torque (N·m). See "
+            "ControllerParams.make_step."
+        )
         return step
 
     def table(self) -> dict[str, object]:
         """Parameters as a flat dict (for the report's Table 1 and metadata)."""
         return self.model_dump(mode="json")
+
+
+#: the largest number of joints a step accepts (a bound on what it allocates)
+MAX_N_DOF = 1000
+
+
+def _check_n_dof(n_dof) -> str | None:
+    """None if ``n_dof`` is a valid number of joints, else the problem (``n_dof: got ...``)."""
+    if not isinstance(n_dof, (bool, np.bool_)):
+        try:
+            n = operator.index(n_dof)
+        except TypeError:
+            n = None
+        if n is not None and 1 <= n <= MAX_N_DOF:
+            return None
+    return f"n_dof: got {_short_repr(n_dof)}; expected an integer from 1 to {MAX_N_DOF}"
+
+
+def _describe(x) -> str:
+    """A short description of a value for a message: its repr, or an array's shape and dtype."""
+    if isinstance(x, np.ndarray):
+        if x.ndim == 1 and x.size <= 8 and x.dtype.kind in "biufc":
+            return f"{np.array2string(x, separator=', ', precision=6)} (dtype {x.dtype})"
+        return f"an array of shape {x.shape}, dtype {x.dtype}"
+    return f"{type(x).__name__} {_short_repr(x, 60)}"
+
+
+def _tau_max_vector(tau_max, n: int) -> tuple[np.ndarray, str | None]:
+    """``tau_max`` as n limits (N·m) and None, or (anything, the problem)."""
+    if tau_max is None:
+        return np.full(n, np.inf), None
+    expected = f"a number > 0 or {n} of them (N·m, inf for no limit)"
+    try:
+        arr = np.asarray(tau_max)
+        ok_kind = arr.dtype.kind in "iuf" and arr.ndim <= 1
+    except Exception:  # noqa: BLE001  (ragged or unconvertible)
+        ok_kind = False
+    if not ok_kind:
+        return np.empty(0), f"tau_max: got {_describe(tau_max)}; expected {expected}"
+    arr = arr.astype(np.float64)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    elif arr.shape != (n,):
+        return arr, f"tau_max: got {arr.shape[0]} values; expected {expected}"
+    bad = [i for i, v in enumerate(arr) if not v > 0]  # NaN, 0, negative
+    if bad:
+        shown = ", ".join(f"tau_max[{i}] = {float(arr[i])!r}" for i in bad[:4])
+        return arr, f"tau_max: got {shown}; expected {expected}"
+    return arr.copy(), None
+
+
+class _StepInputs:
+    """Conversion and diagnosis of a step's arguments (the slow path; the compiled call does the
+    fast one). Every problem is collected, then raised at once."""
+
+    def __init__(self, law: str, n: int, n_state: int, needs_model: bool):
+        self.law, self.n, self.n_state, self.needs_model = law, n, n_state, needs_model
+
+    def missing_model(self, M0, h0) -> str:
+        missing = " and ".join(k for k, v in (("M0", M0), ("h0", h0)) if v is None)
+        return (f"{missing}: got None; expected the nominal model at (q, qd): M0 = J0(q), "
+                f"shape ({self.n}, {self.n}), and h0 = V0 qd + G0, shape ({self.n},): the "
+                f"{self.law} law is model-based, so it needs M0 and h0")  # fmt: skip
+
+    def _array(self, x, name, shape, what, problems):
+        """``x`` as a C-contiguous float64 array of ``shape``, or None (the problem appended)."""
+        want = f"shape {shape}: {what}, finite"
+        try:
+            arr = np.asarray(x)
+            kind = arr.dtype.kind
+        except Exception:  # noqa: BLE001  (a ragged nested list, an object numpy rejects)
+            problems.append(f"{name}: got {_describe(x)}; expected an array of {want}")
+            return None
+        if kind not in "iuf":
+            if isinstance(x, np.ndarray):
+                got = _describe(x) if kind in "bc" else f"an array of dtype {arr.dtype}"
+            else:
+                got = f"{type(x).__name__} {_short_repr(x, 60)} (as an array: dtype {arr.dtype})"
+            problems.append(f"{name}: got {got}; expected real numbers (float or int), {want}")
+            return None
+        if arr.shape != shape:
+            problems.append(f"{name}: got shape {arr.shape}; expected {want}")
+            return None
+        with np.errstate(over="ignore", invalid="ignore"):
+            arr = np.array(arr, dtype=np.float64, order="C")
+        finite = np.isfinite(arr)
+        if not finite.all():
+            idx = np.argwhere(~finite)[:4]
+            shown = ", ".join(
+                f"{name}[{', '.join(str(int(j)) for j in ix)}] = {float(arr[tuple(ix)])!r}"
+                for ix in idx
+            )
+            problems.append(f"{name}: got {shown}; expected finite numbers ({what})")
+            return None
+        return arr
+
+    def convert(self, state, t, q, qd, ref, M0, h0):
+        """The arguments converted for the compiled call; :class:`StepInputError` with every
+        problem if any is invalid."""
+        n, problems = self.n, []
+        vec = (n,)
+        st = self._array(state, "state", (self.n_state,),
+                         f"the state from init({n}) or the previous step", problems)  # fmt: skip
+        if isinstance(t, (bool, np.bool_)):
+            t_val = None
+        else:
+            try:
+                t_arr = np.asarray(t)
+                t_val = float(t_arr) if t_arr.ndim == 0 and t_arr.dtype.kind in "iuf" else None
+            except Exception:  # noqa: BLE001
+                t_val = None
+        if t_val is None or not math.isfinite(t_val):
+            problems.append(f"t: got {_describe(t)}; expected a finite number (the time, s)")
+        q_ = self._array(q, "q", vec, "the joint positions (rad)", problems)
+        qd_ = self._array(qd, "qd", vec, "the joint velocities (rad/s)", problems)
+        refs = [None, None, None]
+        if isinstance(ref, (tuple, list)) and len(ref) == 3:
+            whats = ("q_ref (rad)", "qd_ref (rad/s)", "qdd_ref (rad/s^2)")
+            for i in range(3):
+                refs[i] = self._array(ref[i], f"ref[{i}]", vec, whats[i], problems)
+        else:
+            got = f"{type(ref).__name__} of length {len(ref)}" if isinstance(
+                ref, (tuple, list)) else _describe(ref)  # fmt: skip
+            problems.append(f"ref: got {got}; expected a tuple (q_ref, qd_ref, qdd_ref) of "
+                            f"3 vectors of shape {vec}")  # fmt: skip
+        M0_ = self._array(M0, "M0", (n, n), "the nominal inertia J0(q)", problems)
+        h0_ = self._array(h0, "h0", vec, "the nominal bias V0 qd + G0", problems)
+        if problems:
+            raise StepInputError("\n".join(problems))
+        return st, t_val, q_, qd_, refs[0], refs[1], refs[2], M0_, h0_
+
+    def output_error(self, tau, new_state, state, t, q, qd, ref, M0, h0) -> StepOutputError:
+        """The error for a law whose output is not finite, with the inputs' magnitudes."""
+        sizes = []
+        for name, x in (("q", q), ("qd", qd), ("ref[0]", ref[0]), ("ref[1]", ref[1]),
+                        ("ref[2]", ref[2]), ("h0", h0), ("M0", M0), ("state", state)):  # fmt: skip
+            sizes.append(f"{name} {float(np.max(np.abs(x), initial=0.0)):.3g}")
+        which = "tau" if not np.isfinite(tau).all() else "new_state"
+        return StepOutputError(
+            f"{which}: the {self.law} law's output is not finite (tau_cmd = "
+            f"{np.array2string(tau, precision=4)}) at t = {float(t)!r} for finite inputs "
+            f"(largest magnitudes: {', '.join(sizes)}): they are outside the law's numerical "
+            "range. Nothing is returned; the state you hold is unchanged."
+        )
+
+
+def _python_checked(kernel, p_full, n, n_state, n_int, tau_max, applied):
+    """The checked call of :mod:`._checked` for a kernel it does not dispatch to (a law defined
+    outside tdsmc): the same checks, in Python."""
+    from ._checked import BAD_INPUT, BAD_OUTPUT, OK
+
+    io = np.empty((n_int, n))
+
+    def checked(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_state):
+        arrays = (state, q, qd, q_ref, qd_ref, qdd_ref, M0, h0)
+        shapes = ((n_state,), (n,), (n,), (n,), (n,), (n,), (n, n), (n,))
+        for a, shape in zip(arrays, shapes, strict=True):
+            if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
+                raise TypeError
+            if a.shape != shape or not np.isfinite(a).all():
+                return BAD_INPUT
+        if not isinstance(t, (float, int)) or not math.isfinite(t):
+            return BAD_INPUT
+        new_state[:] = state
+        kernel(p, new_state, float(t), q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+        if not (np.isfinite(tau).all() and np.isfinite(new_state).all()):
+            return BAD_OUTPUT
+        if applied:
+            np.clip(tau, -tau_max, tau_max, out=tau)
+        return OK
+
+    return checked
 
 
 #: functions built by :meth:`ControllerParams.step`, per parameter object (keyed by ``id``; an

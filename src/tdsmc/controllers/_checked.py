@@ -1,0 +1,119 @@
+"""The checked real-time step: one compiled call that checks, runs a control law and saturates.
+
+:func:`checked_step` is what the function :meth:`ControllerParams.make_step` returns calls. It
+is compiled for one exact signature (C-contiguous float64 vectors, a C-contiguous float64
+matrix ``M0``, a float ``t``), so an argument of any other type or layout never reaches compiled
+code: numba's dispatcher refuses it with a ``TypeError``, and the Python side then converts or
+rejects it with a message naming the argument. Inside, before any work, every length is
+compared with the step's own and every input checked finite; the law's kernel then runs on a
+copy of the state (the caller's state is never written), the commanded torque and the new state
+are checked finite, and the torque is saturated (eq. 33) when the applied torque is asked for.
+
+``p`` is the law's packed parameter vector followed by ``tau_max`` (n entries) and five numbers:
+n_dof, the state's length, the kernel id, the number of internal signals and 1.0 to return the
+applied torque (0.0 for the commanded one). ``tau`` (n) and ``new_state`` receive the
+results; returned is 0 (ok), 1 (an input of the wrong length or not finite: nothing was
+computed) or 2 (the law's output is not finite).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import types
+
+from .ctc import ctc_kernel
+from .gntsmc import gntsmc_kernel
+from .nftsmc import nftsmc_kernel
+from .ntsmc import ntsmc_kernel
+from .proposed import proposed_kernel
+
+#: number of trailing entries of ``p`` after ``tau_max``
+N_META = 5
+OK, BAD_INPUT, BAD_OUTPUT = 0, 1, 2
+#: the kernels this module dispatches to, by ``kernel_id``
+KERNELS = {0: ctc_kernel, 1: proposed_kernel, 2: ntsmc_kernel, 3: nftsmc_kernel, 4: gntsmc_kernel}
+
+_vec_in = types.Array(types.float64, 1, "C", readonly=True)
+_mat_in = types.Array(types.float64, 2, "C", readonly=True)
+_vec_out = types.Array(types.float64, 1, "C")
+_SIGNATURE = types.int64(
+    _vec_in, _vec_in, types.float64, _vec_in, _vec_in, _vec_in, _vec_in, _vec_in, _mat_in, _vec_in,
+    _vec_out, _vec_out,
+)  # fmt: skip
+
+
+@numba.njit(inline="always")
+def _all_finite(x):
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@numba.njit(_SIGNATURE, cache=True, nogil=True, error_model="numpy")
+def checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_state):
+    """One checked sample; see the module docstring for ``p`` and the return value."""
+    m = p.shape[0]
+    n = int(p[m - 5])
+    n_state = int(p[m - 4])
+    kid = int(p[m - 3])
+    n_int = int(p[m - 2])
+    applied = p[m - 1] > 0.5
+    o_tau_max = m - N_META - n
+    # --- every length and every value, before any work
+    if (
+        state.shape[0] != n_state
+        or q.shape[0] != n
+        or qd.shape[0] != n
+        or q_ref.shape[0] != n
+        or qd_ref.shape[0] != n
+        or qdd_ref.shape[0] != n
+        or M0.shape[0] != n
+        or M0.shape[1] != n
+        or h0.shape[0] != n
+        or tau.shape[0] != n
+        or new_state.shape[0] != n_state
+    ):
+        return BAD_INPUT
+    if not (
+        math.isfinite(t)
+        and _all_finite(state)
+        and _all_finite(q)
+        and _all_finite(qd)
+        and _all_finite(q_ref)
+        and _all_finite(qd_ref)
+        and _all_finite(qdd_ref)
+        and _all_finite(h0)
+    ):
+        return BAD_INPUT
+    for i in range(n):
+        for j in range(n):
+            if not math.isfinite(M0[i, j]):
+                return BAD_INPUT
+    # --- the law, on a copy of the state
+    for i in range(n_state):
+        new_state[i] = state[i]
+    io = np.empty((n_int, n))
+    if kid == 1:
+        proposed_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+    elif kid == 2:
+        ntsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+    elif kid == 3:
+        nftsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+    elif kid == 4:
+        gntsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+    elif kid == 0:
+        ctc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+    else:
+        return BAD_INPUT
+    if not (_all_finite(tau) and _all_finite(new_state)):
+        return BAD_OUTPUT
+    # --- tau_SAT, eq. (33)
+    if applied:
+        for i in range(n):
+            lim = p[o_tau_max + i]
+            tau[i] = min(max(tau[i], -lim), lim)
+    return OK
