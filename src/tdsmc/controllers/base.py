@@ -248,15 +248,22 @@ class ControllerParams(BaseModel):
 
     def _new_step(self, cache, key, n, q, sample_time, tau_max, returns):
         """:meth:`step`'s cache miss: build the step function for ``len(q)`` joints and keep it."""
-        if n is None or _check_n_dof(n) or getattr(q, "ndim", 1) != 1:
-            raise StepInputError(
-                f"q: got {_describe(q)}; expected a vector of 1 to {MAX_N_DOF} joint positions"
-                " (rad), one per joint"
-            )
+        expected = f"a vector of 1 to {MAX_N_DOF} joint positions (rad), one per joint"
+        if n is None or _check_n_dof(n):
+            got = _describe(q)
+            try:
+                got += f" (shape {np.shape(q)})"
+            except Exception:  # noqa: BLE001
+                pass
+            raise StepInputError(f"q: got {got}; expected {expected}")
+        problems = []
+        _StepInputs(self.name, n, 0, False)._array(q, "q", (n,), expected, problems)
+        if problems:
+            raise StepInputError(problems[0])
         try:
             fn = self.make_step(n, sample_time=sample_time, tau_max=tau_max, returns=returns)
         except ControllerError as e:
-            if "n_dof" not in str(e):
+            if "n_dof" not in str(e) and "of them" not in str(e):
                 raise
             raise StepInputError(f"q: got {n} joint positions, so n_dof = {n}; but\n{e}") from None
         if len(cache) >= _STEP_CACHE_SIZE:
@@ -272,7 +279,7 @@ class ControllerParams(BaseModel):
 
         ``state`` comes from :meth:`init` (then from the previous call), ``t`` is the sample's
         time (s), ``q, qd`` the measured joint positions (rad) and velocities (rad/s),
-        ``ref = (q_ref, qd_ref, qdd_ref)`` the reference at ``t``; ``M0, h0`` the nominal
+        ``ref = (q_ref, qd_ref, qdd_ref)`` the reference at ``t`` (or an array of shape (3, n)); ``M0, h0`` the nominal
         inertia J0(q) (n x n) and bias V0 qd + G0 (n) for the model-based laws (NTSMC,
         NFTSMC, GNTSMC, ctc), ignored by the proposed law. ``sample_time`` is the control period
         K (s, the TDE delay) and ``tau_max`` the actuator limits (N·m; one number or one per
@@ -405,9 +412,15 @@ def _describe(x) -> str:
     """A short description of a value for a message: its repr, or an array's shape and dtype."""
     if isinstance(x, np.ndarray):
         if x.ndim == 1 and x.size <= 8 and x.dtype.kind in "biufc":
-            return f"{np.array2string(x, separator=', ', precision=6)} (dtype {x.dtype})"
+            text = np.array2string(x, separator=", ", precision=6)
+            return f"{text} (shape {x.shape}, dtype {x.dtype})"
         return f"an array of shape {x.shape}, dtype {x.dtype}"
     return f"{type(x).__name__} {_short_repr(x, 60)}"
+
+
+#: numpy dtype kinds a step or tau_max does not take, in words
+_KIND_WORDS = {"b": "bool", "c": "complex", "O": "object", "U": "str", "S": "bytes",
+               "M": "datetime", "m": "timedelta", "V": "void"}  # fmt: skip
 
 
 def _tau_max_vector(tau_max, n: int) -> tuple[np.ndarray, str | None]:
@@ -421,7 +434,12 @@ def _tau_max_vector(tau_max, n: int) -> tuple[np.ndarray, str | None]:
     except Exception:  # noqa: BLE001  (ragged or unconvertible)
         ok_kind = False
     if not ok_kind:
-        return np.empty(0), f"tau_max: got {_describe(tau_max)}; expected {expected}"
+        got = _describe(tau_max)
+        if not isinstance(tau_max, np.ndarray) and "arr" in locals():
+            got += (
+                f" (as an array: shape {arr.shape}, {_KIND_WORDS.get(arr.dtype.kind, arr.dtype)})"
+            )
+        return np.empty(0), f"tau_max: got {got}; expected {expected}"
     arr = arr.astype(np.float64)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
@@ -458,9 +476,10 @@ class _StepInputs:
             return None
         if kind not in "iuf":
             if isinstance(x, np.ndarray):
-                got = _describe(x) if kind in "bc" else f"an array of dtype {arr.dtype}"
+                got = _describe(x)
             else:
-                got = f"{type(x).__name__} {_short_repr(x, 60)} (as an array: dtype {arr.dtype})"
+                words = _KIND_WORDS.get(kind, str(arr.dtype))
+                got = f"{type(x).__name__} {_short_repr(x, 60)} (as an array: {words} values)"
             problems.append(f"{name}: got {got}; expected real numbers (float or int), {want}")
             return None
         if arr.shape != shape:
@@ -499,7 +518,9 @@ class _StepInputs:
         q_ = self._array(q, "q", vec, "the joint positions (rad)", problems)
         qd_ = self._array(qd, "qd", vec, "the joint velocities (rad/s)", problems)
         refs = [None, None, None]
-        if isinstance(ref, (tuple, list)) and len(ref) == 3:
+        if (isinstance(ref, (tuple, list)) and len(ref) == 3) or (
+            isinstance(ref, np.ndarray) and ref.ndim == 2 and ref.shape[0] == 3
+        ):
             whats = ("q_ref (rad)", "qd_ref (rad/s)", "qdd_ref (rad/s^2)")
             for i in range(3):
                 refs[i] = self._array(ref[i], f"ref[{i}]", vec, whats[i], problems)
@@ -507,7 +528,7 @@ class _StepInputs:
             got = f"{type(ref).__name__} of length {len(ref)}" if isinstance(
                 ref, (tuple, list)) else _describe(ref)  # fmt: skip
             problems.append(f"ref: got {got}; expected a tuple (q_ref, qd_ref, qdd_ref) of "
-                            f"3 vectors of shape {vec}")  # fmt: skip
+                            f"3 vectors of shape {vec} (or an array of shape (3, {n}))")  # fmt: skip
         M0_ = self._array(M0, "M0", (n, n), "the nominal inertia J0(q)", problems)
         h0_ = self._array(h0, "h0", vec, "the nominal bias V0 qd + G0", problems)
         if problems:
