@@ -1,15 +1,18 @@
-"""Target 2: one controller step called from plain Python, per paper controller.
+"""Target 2: one checked controller step called from plain Python, per controller.
 
     python benchmarks/bench_step.py [--calls N]
 
-For each of proposed, ntsmc, nftsmc, gntsmc: the closure of ``params.make_step(3, ...)`` and
-``params.step(...)`` (which looks the closure up in a per-object cache), each called with
-numpy inputs taken from the paper's reference at t = 1 s; the baselines get the nominal
-``M0, h0`` as a user computes them (``fara_at2.mass_matrix``, ``fara_at2.bias``, outside the
-timing). Every call is timed on its own (``perf_counter`` around it, so the figure includes
-~0.1 us of timer overhead) after a warm-up; the median and the 10 % / 90 % quantiles are
-printed. Also the compiled kernel called directly with ready arrays (what the closure adds to
-it is the copy of the state, the output arrays and the conversions). Target: median <= 5 us.
+For each of proposed, ntsmc, nftsmc, gntsmc, ctc: the function of ``params.make_step(3, ...)``
+and ``params.step(...)`` (which looks that function up in a per-object cache), each called
+with numpy inputs taken from the paper's reference at t = 1 s; the model-based laws get the
+nominal ``M0, h0`` as a user computes them (``fara_at2.mass_matrix``, ``fara_at2.bias``,
+outside the timing). Both are the checked step (every length and value checked, the law run on
+a copy of the state, the applied torque returned). Every call is timed on its own
+(``perf_counter`` around it, so the figure includes ~0.1 us of timer overhead) after a
+warm-up; the median and the 10 % / 90 % quantiles are printed. Also, for comparison, the
+compiled kernel alone called directly with ready arrays (unchecked, writing into the state it
+is given: not an API), and the step given Python lists (the slow path that converts them).
+Target: median <= 3 us for ``make_step``'s function and ``params.step``.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 
 from _common import print_header, verdict
 
-TARGET_S = 5e-6
+TARGET_S = 3e-6
 
 
 def per_call(fn, n: int, warmup: int = 500) -> np.ndarray:
@@ -64,9 +67,9 @@ def main() -> None:
     M0, h0 = fara_at2.mass_matrix(q, rp), fara_at2.bias(q, qd, rp)
     print(f"median (10 %-90 % quantiles) of {args.calls} calls; target: median <= "
           f"{TARGET_S * 1e6:.0f} us")  # fmt: skip
-    print(f"{'controller':10s} {'make_step closure':>27s} {'params.step':>27s} "
-          f"{'kernel alone':>27s}")  # fmt: skip
-    for name in ("proposed", "ntsmc", "nftsmc", "gntsmc"):
+    print(f"{'controller':10s} {'make_step function':>27s} {'params.step':>27s} "
+          f"{'kernel alone':>27s} {'lists (slow path)':>27s}")  # fmt: skip
+    for name in ("proposed", "ntsmc", "nftsmc", "gntsmc", "ctc"):
         bench_one(resolve(name), args.calls, K, tau_max, q, qd, r, M0, h0)
 
 
@@ -81,15 +84,18 @@ def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> None:
         lambda: ctrl.step(state, 1.0, q, qd, r, sample_time=K, tau_max=tau_max, **kw), calls
     )
     kern = type(ctrl).kernel
-    p = fast.packed_params
+    p = np.array(fast.packed_params)  # a writable copy, as the simulator passes it
     st = state.copy()
     tau = np.empty(3)
     io = np.empty((max(len(ctrl.internals), 1), 3))
     M, h = (M0, h0) if ctrl.uses_model else (np.zeros((3, 3)), np.zeros(3))
     t_kern = per_call(lambda: kern(p, st, 1.0, q, qd, *r, M, h, tau, io), calls)
+    ql, qdl, rl = q.tolist(), qd.tolist(), tuple(x.tolist() for x in r)
+    kwl = {k: v.tolist() for k, v in kw.items()}
+    t_list = per_call(lambda: fast(state, 1.0, ql, qdl, rl, **kwl), max(calls // 10, 100))
     ok = np.median(t_fast) <= TARGET_S and np.median(t_step) <= TARGET_S
-    print(f"{ctrl.name:10s} {fmt(t_fast):>27s} {fmt(t_step):>27s} {fmt(t_kern):>27s}  "
-          f"{verdict(ok)}")  # fmt: skip
+    print(f"{ctrl.name:10s} {fmt(t_fast):>27s} {fmt(t_step):>27s} {fmt(t_kern):>27s} "
+          f"{fmt(t_list):>27s}  {verdict(ok)}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -556,3 +556,43 @@ def test_kernels_are_generic_in_n_dof(name, n):
                 st_one[i], t, q[i : i + 1], qd[i : i + 1], tuple(r[i : i + 1] for r in ref), **kwi
             )
             assert ti[0] == pytest.approx(tau[i], rel=1e-12, abs=1e-12), (name, n, k, i)
+
+
+def test_after_list_inputs_arrays_and_bad_values_still_handled():
+    """Once a step function has been given lists it converts every call (the compiled call's
+    refusal is costly): results stay identical and bad values are still named."""
+    p = ProposedParams()
+    step = p.make_step(3, tau_max=TAU_MAX)
+    q, qd, ref = _step_args()
+    want = step(p.init(3), 0.0, q, qd, ref)
+    for _ in range(3):
+        got = step(p.init(3).tolist(), 0.0, q.tolist(), qd.tolist(), [r.tolist() for r in ref])
+        assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+    got = step(p.init(3), 0.0, q, qd, ref)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+    with pytest.raises(ControllerError, match=r"^qd: got qd\[2\] = inf"):
+        step(p.init(3), 0.0, q, [0.0, 0.0, np.inf], ref)
+    with pytest.raises(ControllerError, match=r"^state: got shape \(4,\)"):
+        step(np.zeros(4), 0.0, q, qd, ref)
+    with pytest.raises(ControllerError, match=r"not finite"):
+        step(p.init(3), 0.0, [1e300, 0.0, 0.0], qd, ref)
+
+
+def test_readme_step_example_is_true():
+    """The README's real-time example runs, applies a torque within the limits, and the values
+    its comment prints are the ones it computes."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = next(
+        b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "make_step" in b
+    )
+    ns: dict = {}
+    exec(compile(block, "README real-time example", "exec"), ns)
+    shown = re.search(r"# tau = \[([^\]]*)\] N·m", block).group(1)
+    assert [float(x) for x in shown.split(",")] == [round(float(x), 2) for x in ns["tau"]]
+    assert (np.abs(ns["tau"]) <= TAU_MAX).all()
+    cmd = re.search(r"commanded torque is (-?[\d.]+)", block).group(1)
+    commanded = ProposedParams().make_step(3, tau_max=TAU_MAX, returns="commanded")
+    tau_cmd, _ = commanded(ProposedParams().init(3), 0.0, np.array([0.15, 0.07, -0.03]), Z3, REF0)
+    assert float(cmd) == round(tau_cmd[0], 2)

@@ -6,7 +6,11 @@ reads the packed parameter vector ``p``, updates the explicit ``state`` array in
 delayed torque and positions, the auxiliary state gamma, integrators) and writes the commanded
 torque. ``M0, h0`` are the nominal model's inertia and bias (``V0 qd + G0``) at ``(q, qd)``; a
 model-free law ignores them. The simulator calls the kernels from its compiled loop; users call
-:meth:`ControllerParams.init` and :meth:`ControllerParams.step` from plain Python.
+:meth:`ControllerParams.init` and :meth:`ControllerParams.step` (or the function
+:meth:`ControllerParams.make_step` returns) from plain Python. Those never hand a kernel an
+array whose shape the caller chose unchecked: one compiled call (:mod:`._checked`) checks every
+length and value, runs the kernel on a copy of the state and returns the applied torque
+(eq. 33) by default.
 """
 
 from __future__ import annotations
@@ -236,8 +240,9 @@ class ControllerParams(BaseModel):
                 tm = (a.ndim, a.dtype.num, a.tobytes())
             except Exception:  # noqa: BLE001  (make_step reports it)
                 tm = []  # unhashable: never cached
-        cache = _STEP_CACHES.get(id(self))
-        if cache is None:
+        try:
+            cache = _STEP_CACHES[id(self)]
+        except KeyError:
             cache = _step_cache(self)
         key = (n, sample_time.__class__, sample_time, tm, returns)
         try:
@@ -348,7 +353,10 @@ class ControllerParams(BaseModel):
         empty = np.empty
         output_error = inputs.output_error
 
+        converting = False  # set once a call needed conversions (lists, ints): skip the try
+
         def step(state, t, q, qd, ref, M0=None, h0=None):
+            nonlocal converting
             if M0 is None or h0 is None:
                 if needs:
                     raise StepInputError(inputs.missing_model(M0, h0))
@@ -356,20 +364,26 @@ class ControllerParams(BaseModel):
                     M0 = zeros_M
                 if h0 is None:
                     h0 = zeros_h
-            try:
-                if t.__class__ is bool:
-                    raise TypeError
-                q_ref, qd_ref, qdd_ref = ref
-                tau = empty(n)
-                new_state = empty(n_state)
-                code = checked(p_full, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau,
-                               new_state)  # fmt: skip
-            except (TypeError, ValueError):  # a type or layout the compiled call does not take
+            if converting:
                 code = -1
-            if code == -1:  # convert what can be converted, name what cannot (outside the except)
+            else:
+                try:
+                    if t.__class__ is bool:
+                        raise TypeError
+                    q_ref, qd_ref, qdd_ref = ref
+                    tau = empty(n)
+                    new_state = empty(n_state)
+                    code = checked(p_full, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau,
+                                   new_state)  # fmt: skip
+                except (TypeError, ValueError):  # a type or layout the compiled call refuses
+                    code = -2
+            if code < 0:  # convert what can be converted, name what cannot (outside the except)
+                args = convert(state, t, q, qd, ref, M0, h0, False)
+                if code == -2:  # numba's refusal costs ~0.2 ms: not at every call
+                    converting = True
                 tau = empty(n)
                 new_state = empty(n_state)
-                code = checked(p_full, *convert(state, t, q, qd, ref, M0, h0), tau, new_state)
+                code = checked(p_full, *args, tau, new_state)
             if code:
                 if code == 1:  # says which argument and why (the compiled call only knows that)
                     convert(state, t, q, qd, ref, M0, h0)
@@ -465,7 +479,7 @@ class _StepInputs:
                 f"shape ({self.n}, {self.n}), and h0 = V0 qd + G0, shape ({self.n},): the "
                 f"{self.law} law is model-based, so it needs M0 and h0")  # fmt: skip
 
-    def _array(self, x, name, shape, what, problems):
+    def _array(self, x, name, shape, what, problems, values=True):
         """``x`` as a C-contiguous float64 array of ``shape``, or None (the problem appended)."""
         want = f"shape {shape}: {what}, finite"
         try:
@@ -487,6 +501,8 @@ class _StepInputs:
             return None
         with np.errstate(over="ignore", invalid="ignore"):
             arr = np.array(arr, dtype=np.float64, order="C")
+        if not values:
+            return arr
         finite = np.isfinite(arr)
         if not finite.all():
             idx = np.argwhere(~finite)[:4]
@@ -498,13 +514,15 @@ class _StepInputs:
             return None
         return arr
 
-    def convert(self, state, t, q, qd, ref, M0, h0):
+    def convert(self, state, t, q, qd, ref, M0, h0, values=True):
         """The arguments converted for the compiled call; :class:`StepInputError` with every
-        problem if any is invalid."""
+        problem if any is invalid (with ``values`` False, NaN and inf are left to the compiled
+        call to find)."""
         n, problems = self.n, []
+        a = self._array
         vec = (n,)
-        st = self._array(state, "state", (self.n_state,),
-                         f"the state from init({n}) or the previous step", problems)  # fmt: skip
+        st = a(state, "state", (self.n_state,), f"the state from init({n}) or the previous step",
+               problems, values)  # fmt: skip
         if isinstance(t, (bool, np.bool_)):
             t_val = None
         else:
@@ -513,24 +531,24 @@ class _StepInputs:
                 t_val = float(t_arr) if t_arr.ndim == 0 and t_arr.dtype.kind in "iuf" else None
             except Exception:  # noqa: BLE001
                 t_val = None
-        if t_val is None or not math.isfinite(t_val):
+        if t_val is None or (values and not math.isfinite(t_val)):
             problems.append(f"t: got {_describe(t)}; expected a finite number (the time, s)")
-        q_ = self._array(q, "q", vec, "the joint positions (rad)", problems)
-        qd_ = self._array(qd, "qd", vec, "the joint velocities (rad/s)", problems)
+        q_ = a(q, "q", vec, "the joint positions (rad)", problems, values)
+        qd_ = a(qd, "qd", vec, "the joint velocities (rad/s)", problems, values)
         refs = [None, None, None]
         if (isinstance(ref, (tuple, list)) and len(ref) == 3) or (
             isinstance(ref, np.ndarray) and ref.ndim == 2 and ref.shape[0] == 3
         ):
             whats = ("q_ref (rad)", "qd_ref (rad/s)", "qdd_ref (rad/s^2)")
             for i in range(3):
-                refs[i] = self._array(ref[i], f"ref[{i}]", vec, whats[i], problems)
+                refs[i] = a(ref[i], f"ref[{i}]", vec, whats[i], problems, values)
         else:
             got = f"{type(ref).__name__} of length {len(ref)}" if isinstance(
                 ref, (tuple, list)) else _describe(ref)  # fmt: skip
             problems.append(f"ref: got {got}; expected a tuple (q_ref, qd_ref, qdd_ref) of "
                             f"3 vectors of shape {vec} (or an array of shape (3, {n}))")  # fmt: skip
-        M0_ = self._array(M0, "M0", (n, n), "the nominal inertia J0(q)", problems)
-        h0_ = self._array(h0, "h0", vec, "the nominal bias V0 qd + G0", problems)
+        M0_ = a(M0, "M0", (n, n), "the nominal inertia J0(q)", problems, values)
+        h0_ = a(h0, "h0", vec, "the nominal bias V0 qd + G0", problems, values)
         if problems:
             raise StepInputError("\n".join(problems))
         return st, t_val, q_, qd_, refs[0], refs[1], refs[2], M0_, h0_
