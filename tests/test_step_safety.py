@@ -27,7 +27,15 @@ import numpy as np
 import pytest
 
 import tdsmc
-from tdsmc.controllers import REGISTRY, ControllerError, CTCParams, NTSMCParams, ProposedParams
+from tdsmc.controllers import (
+    REGISTRY,
+    ControllerError,
+    CTCParams,
+    NTSMCParams,
+    ProposedParams,
+    StepInputError,
+    StepOutputError,
+)
 
 SRC = str(Path(tdsmc.__file__).resolve().parents[1])
 TAU_MAX = np.array([35.0, 55.0, 30.0])
@@ -193,7 +201,7 @@ def test_huge_input_raises_instead_of_nan(name):
     q, qd, ref = _step_args()
     with pytest.raises(ControllerError) as info:
         step(state, 0.0, np.array([1e307, 0.0, 0.0]), qd, ref, **_kw(ctrl))
-    assert isinstance(info.value, ValueError)
+    assert isinstance(info.value, StepOutputError) and isinstance(info.value, ValueError)
     assert "not finite" in str(info.value) and "q 1e+307" in str(info.value)
     assert np.array_equal(state, before)
     tau, new_state = step(state, 0.0, q, qd, ref, **_kw(ctrl))
@@ -460,6 +468,7 @@ def test_bad_inputs_named(api, arg, bad, shown):
         else:
             p.step(**args, tau_max=TAU_MAX)
     err = info.value
+    assert isinstance(err, StepInputError)
     assert isinstance(err, ValueError) and isinstance(err, TypeError)
     msg = str(err)
     first = msg.splitlines()[0]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .base import ControllerError, ControllerParams
+from .base import ControllerError, ControllerParams, StepInputError, StepOutputError
 from .ctc import CTCParams
 from .gntsmc import GNTSMCParams
 from .nftsmc import NFTSMCParams
@@ -42,5 +42,7 @@ __all__ = [
     "NFTSMCParams",
     "NTSMCParams",
     "ProposedParams",
+    "StepInputError",
+    "StepOutputError",
     "resolve",
 ]

@@ -288,7 +288,8 @@ class ControllerParams(BaseModel):
         inertia J0(q) (n x n) and bias V0 qd + G0 (n) for the model-based laws (NTSMC,
         NFTSMC, GNTSMC, ctc), ignored by the proposed law. ``sample_time`` is the control period
         K (s, the TDE delay) and ``tau_max`` the actuator limits (N·m; one number or one per
-        joint; default no limit, ``inf`` allowed).
+        joint; default no limit, ``inf`` allowed); ``n_dof`` is an integer from 1 to
+        ``MAX_N_DOF`` (1000).
 
         ``tau`` is, by default (``returns="applied"``), the torque to send to the actuators:
         ``tau_applied = tau_SAT(tau_cmd)`` of eq. (33), the commanded torque clipped to
