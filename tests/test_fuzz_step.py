@@ -168,9 +168,11 @@ def test_step_fuzz(case):
 
 
 def test_fuzz_batch_in_a_subprocess():
-    """The same fuzz test in a fresh interpreter: a signal (a crash in compiled code) fails
-    this test with the signal's number instead of killing pytest."""
-    env = {**os.environ, "PYTHONPATH": SRC, "TDSMC_FUZZ_CHILD": "1"}
+    """The same fuzz test, a bounded batch, in a fresh interpreter: a signal (a crash in
+    compiled code) fails this test with the signal's number instead of killing pytest."""
+    # always the bounded profile (the long run's examples are run in-process by test_step_fuzz)
+    env = {**os.environ, "PYTHONPATH": SRC, "HYPOTHESIS_PROFILE": "ci"}
+    env.pop("TDSMC_FUZZ_EXAMPLES", None)
     here = Path(__file__).resolve()
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
