@@ -92,7 +92,8 @@ def step_case(draw):
             *[hnp.arrays(np.float64, (n,), elements=st.floats(0.5, 100.0))] * 4,
             bad_value((n,)),
         )),
-        "returns": draw(st.one_of(*[st.sampled_from(["applied", "commanded"])] * 8, st.text(max_size=3))),
+        "returns": draw(st.one_of(*[st.sampled_from(["applied", "commanded"])] * 8,
+                                  st.text(max_size=3))),
     }  # fmt: skip
     ref = draw(
         st.one_of(

@@ -133,7 +133,8 @@ def format_validation_error(model: str, err: ValidationError) -> str:
         for _, e in errs:
             index = "".join(f"[{x}]" for x in e["loc"][1:] if isinstance(x, int))
             lines.append(
-                f"{model}.{field}{index}: got {_short_repr(e.get('input'))}; expected {_expected(e)}"
+                f"{model}.{field}{index}: got {_short_repr(e.get('input'))}; "
+                f"expected {_expected(e)}"
             )
     return "\n".join(lines)
 
@@ -284,12 +285,12 @@ class ControllerParams(BaseModel):
 
         ``state`` comes from :meth:`init` (then from the previous call), ``t`` is the sample's
         time (s), ``q, qd`` the measured joint positions (rad) and velocities (rad/s),
-        ``ref = (q_ref, qd_ref, qdd_ref)`` the reference at ``t`` (or an array of shape (3, n)); ``M0, h0`` the nominal
-        inertia J0(q) (n x n) and bias V0 qd + G0 (n) for the model-based laws (NTSMC,
-        NFTSMC, GNTSMC, ctc), ignored by the proposed law. ``sample_time`` is the control period
-        K (s, the TDE delay) and ``tau_max`` the actuator limits (N·m; one number or one per
-        joint; default no limit, ``inf`` allowed); ``n_dof`` is an integer from 1 to
-        ``MAX_N_DOF`` (1000).
+        ``ref = (q_ref, qd_ref, qdd_ref)`` the reference at ``t`` (or an array of shape
+        (3, n)); ``M0, h0`` the nominal inertia J0(q) (n x n) and bias V0 qd + G0 (n) for the
+        model-based laws (NTSMC, NFTSMC, GNTSMC, ctc), ignored by the proposed law.
+        ``sample_time`` is the control period K (s, the TDE delay) and ``tau_max`` the actuator
+        limits (N·m; one number or one per joint; default no limit, ``inf`` allowed);
+        ``n_dof`` is an integer from 1 to ``MAX_N_DOF`` (1000).
 
         ``tau`` is, by default (``returns="applied"``), the torque to send to the actuators:
         ``tau_applied = tau_SAT(tau_cmd)`` of eq. (33), the commanded torque clipped to
@@ -546,8 +547,10 @@ class _StepInputs:
         else:
             got = f"{type(ref).__name__} of length {len(ref)}" if isinstance(
                 ref, (tuple, list)) else _describe(ref)  # fmt: skip
-            problems.append(f"ref: got {got}; expected a tuple (q_ref, qd_ref, qdd_ref) of "
-                            f"3 vectors of shape {vec} (or an array of shape (3, {n}))")  # fmt: skip
+            problems.append(
+                f"ref: got {got}; expected a tuple (q_ref, qd_ref, qdd_ref) of 3 vectors of "
+                f"shape {vec} (or an array of shape (3, {n}))"
+            )
         M0_ = a(M0, "M0", (n, n), "the nominal inertia J0(q)", problems, values)
         h0_ = a(h0, "h0", vec, "the nominal bias V0 qd + G0", problems, values)
         if problems:
