@@ -605,3 +605,14 @@ def test_readme_step_example_is_true():
     commanded = ProposedParams().make_step(3, tau_max=TAU_MAX, returns="commanded")
     tau_cmd, _ = commanded(ProposedParams().init(3), 0.0, np.array([0.15, 0.07, -0.03]), Z3, REF0)
     assert float(cmd) == round(tau_cmd[0], 2)
+
+
+def test_bools_and_strings_are_not_numbers():
+    """pydantic's lax mode would read True as 1.0 and "1e-5" as 1e-5: refused."""
+    with pytest.raises(ControllerError, match=r"^ProposedParams\.m7: got True; expected a number"):
+        ProposedParams(m7=True)
+    with pytest.raises(ControllerError, match=r"^ProposedParams\.m7\[0\]: got True; expected a"):
+        ProposedParams(m7=(True, 1.0, 1.0))
+    with pytest.raises(ControllerError, match=r"^ProposedParams\.chi: got '1e-5'; expected a"):
+        ProposedParams(chi="1e-5")
+    assert ProposedParams(m7=np.int64(2), l3=2, chi=np.float32(1e-3)).m7 == 2.0

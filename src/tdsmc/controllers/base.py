@@ -22,12 +22,21 @@ import weakref
 from typing import Annotated, ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic_core import PydanticCustomError
 
 from .common import as_joint_vector
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+def _a_number(value):
+    """Refuse what pydantic's lax mode would turn into a float: ``True`` (1.0) and strings."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise PydanticCustomError("float_type", "Input should be a valid number")
+    return value
+
+
+PositiveFloat = Annotated[float, BeforeValidator(_a_number), Field(gt=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, BeforeValidator(_a_number), Field(allow_inf_nan=False)]
 #: a gain that is either one number for every joint or one per joint
 PerJoint = PositiveFloat | Annotated[tuple[PositiveFloat, ...], Field(min_length=1)]
 
