@@ -120,8 +120,9 @@ def step_case(draw):
 def _run(ctrl, n, make_kw, call, warmup, api):
     """The fuzzed call after ``warmup`` good samples; the state first called with is returned
     too, to check that it is not modified."""
-    if call["state"] is not None and isinstance(call["state"], np.ndarray):
-        if call["state"].shape == (ctrl.state_size(n),) and not call["state"].any():
+    s0 = call["state"]
+    if isinstance(s0, np.ndarray) and s0.dtype == np.float64:
+        if s0.shape == (ctrl.state_size(n),) and not s0.any():
             good = ctrl.make_step(n)
             model = {"M0": np.eye(n), "h0": np.zeros(n)}
             s = call["state"]
