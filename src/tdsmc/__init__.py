@@ -19,7 +19,7 @@ from .controllers import (
     ProposedParams,
 )
 from .result import Result
-from .scenario import Scenario, ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario, preflight
 from .sim import simulate, simulate_many
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "load_scenario",
+    "preflight",
     "simulate",
     "simulate_many",
 ]

@@ -173,14 +173,15 @@ def export(
 
 @app.command()
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:
-    """Validate a scenario file without running anything."""
-    from .scenario import ScenarioError, load_scenario
+    """Validate a scenario without running it: every check a run makes before it starts
+    (fields, reference path, initial state, memory), all problems at once."""
+    from .scenario import ScenarioError, preflight
 
     try:
-        sc = load_scenario(scenario)
+        pf = preflight(scenario)
     except ScenarioError as e:
         _fail(str(e))
-    typer.echo(f"{scenario}: valid ({sc.name}, {sc.n_steps} samples)")
+    typer.echo(f"{scenario}: valid ({pf.summary()})")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -25,11 +25,12 @@ import numpy as np
 
 from ._jit import njit
 from .robots import fara_at2 as _fara
-from .scenario import ReferenceSection, Scenario
+from .scenario import ReferenceSection, Scenario, ScenarioError
 
 __all__ = [
     "SINGULAR_DET_TOL",
     "Reference",
+    "ReferencePathError",
     "cartesian_path",
     "initial_state",
     "make_reference",
@@ -41,6 +42,25 @@ __all__ = [
 SINGULAR_DET_TOL = 1e-9
 
 _OK, _OUT_OF_REACH, _SINGULAR, _JUMP = 0, 1, 2, 3
+
+#: Largest ``omega_i * sample_time`` (rad per sample) below which a discontinuous joint path is
+#: blamed on the path (near a singularity) rather than on a sampling time too coarse for it.
+_COARSE_PHASE_STEP = 0.1
+_PAPER_SAMPLE_TIME = 0.001  # a path too fast even at the paper's sampling: blame omega
+
+
+class ReferencePathError(ScenarioError):
+    """The scenario's reference cannot be followed: out of reach, through a singularity, not
+    continuous at the sampling time, or with non-finite derivatives. ``problem`` is the one
+    message line (``<field>: ...``); ``kind``, ``t`` (s) and ``x`` (m) locate the first failure.
+    """
+
+    def __init__(self, problem: str, kind: str, t: float, x: list[float]) -> None:
+        super().__init__([problem])
+        self.problem = problem
+        self.kind = kind
+        self.t = t
+        self.x = x
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,29 +186,98 @@ def _joint_reference(t, x, xd, xdd, rp, elbow, det_tol, q, qd, qdd):
 def _compute(
     t: np.ndarray, spec: ReferenceSection, rp: np.ndarray, elbow: int
 ) -> tuple[np.ndarray, ...]:
-    x, xd, xdd = cartesian_path(t, spec)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflows are reported below
+        x, xd, xdd = cartesian_path(t, spec)
     x, xd, xdd = (np.ascontiguousarray(a) for a in (x, xd, xdd))
     n = t.shape[0]
     q, qd, qdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     status, k, val = _joint_reference(t, x, xd, xdd, rp, float(elbow), SINGULAR_DET_TOL, q, qd, qdd)
-    if status == _OUT_OF_REACH:
-        raise ValueError(
-            f"reference path leaves the FARA AT2 workspace at t = {t[k]:.6g} s (sample {k}): "
-            f"point {np.round(x[k], 6).tolist()} m is out of reach"
-        )
-    if status == _SINGULAR:
-        raise ValueError(
-            f"reference path passes through a kinematic singularity at t = {t[k]:.6g} s "
-            f"(sample {k}): point {np.round(x[k], 6).tolist()} m, |det Jv| = {abs(val):.3g} "
-            f"m^3 <= {SINGULAR_DET_TOL:g}"
-        )
-    if status == _JUMP:
-        raise ValueError(
-            f"reference path passes through or near a kinematic singularity between "
-            f"t = {t[k - 1]:.6g} s and t = {t[k]:.6g} s (samples {k - 1}, {k}): the joint "
-            f"reference jumps by {val:.3g} rad, inconsistent with its velocity"
-        )
+    if status != _OK:
+        raise _path_error(status, k, val, t, x, spec, rp, elbow)
+    for name, arr in (("qd", qd), ("qdd", qdd)):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ReferencePathError(
+                f"reference.omega_rad_s: got {list(spec.omega_rad_s)}; the joint "
+                f"{'velocity' if name == 'qd' else 'acceleration'} of the path overflows at "
+                f"t = {t[k]:.6g} s (amplitude * omega{'' if name == 'qd' else '^2'} too large "
+                "for float64); expected a path with finite velocity and acceleration",
+                "nonfinite", float(t[k]), _pt(x[k]),
+            )  # fmt: skip
     return x, xd, xdd, q, qd, qdd
+
+
+def _pt(x) -> list[float]:
+    return [float(f"{v:.6g}") for v in np.asarray(x, dtype=np.float64)]
+
+
+def _fmt_pt(x) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in np.asarray(x, dtype=np.float64)) + "]"
+
+
+def _point_ok(x, rp, elbow) -> bool:
+    """The point is reachable and away from singularities (on the scenario's elbow branch)."""
+    x = np.asarray(x, dtype=np.float64)
+    qk = _fara.ik(x, rp, float(elbow))
+    if not np.all(np.isfinite(qk)):
+        return False
+    return abs(np.linalg.det(_fara.jacobian(qk, rp)[:3])) > SINGULAR_DET_TOL
+
+
+def _path_error(status, k, val, t, x, spec, rp, elbow) -> ReferencePathError:
+    """The message of a failed :func:`_joint_reference`: the field to change, the time, the point."""
+    offset_ok = _point_ok(spec.offset_m, rp, elbow)
+    field = "reference.offset_m" if not offset_ok else "reference.amplitude_m"
+    value = list(spec.offset_m if not offset_ok else spec.amplitude_m)
+    a1, a2, a3, d4 = (float(rp[i]) for i in (_fara.A1, _fara.A2, _fara.A3, _fara.D4))
+    L3 = math.hypot(a3, d4)
+    xk = x[k]
+    if status == _OUT_OF_REACH:
+        dist = math.hypot(math.hypot(xk[0], xk[1]) - a1, xk[2])
+        text = (
+            f"the path leaves the FARA AT2 workspace at t = {t[k]:.6g} s (sample {k}): x = {_fmt_pt(xk)} m "
+            f"is {dist:.4g} m from the shoulder axis, the arm reaches {abs(a2 - L3):.4g} to "
+            f"{a2 + L3:.4g} m; expected a path inside the workspace"
+        )
+        kind = "out_of_reach"
+    elif status == _SINGULAR:
+        text = (
+            f"the path passes through a kinematic singularity at t = {t[k]:.6g} s (sample {k}): "
+            f"x = {_fmt_pt(xk)} m, |det Jv| = {abs(val):.3g} m^3 <= {SINGULAR_DET_TOL:g} "
+            "(on the joint-1 axis, or the arm fully stretched or folded); expected a path away "
+            "from singularities"
+        )
+        kind = "singular"
+    else:
+        K = float(t[1] - t[0]) if len(t) > 1 else 0.0
+        phase_step = max(spec.omega_rad_s) * K
+        between = (
+            f"between t = {t[k - 1]:.6g} s and t = {t[k]:.6g} s (samples {k - 1}, {k}, "
+            f"x = {_fmt_pt(xk)} m): the joint reference jumps by {val:.3g} rad, inconsistent "
+            "with its velocity"
+        )
+        if max(spec.omega_rad_s) * _PAPER_SAMPLE_TIME >= _COARSE_PHASE_STEP:
+            field, value = "reference.omega_rad_s", list(spec.omega_rad_s)
+            text = (
+                f"the path is too fast for its sampling {between} (max omega * "
+                f"time.sample_time_s = {phase_step:.3g} rad per sample); expected omega * "
+                f"time.sample_time_s < {_COARSE_PHASE_STEP:g} rad"
+            )
+        elif phase_step >= _COARSE_PHASE_STEP:
+            field, value = "time.sample_time_s", K
+            text = (
+                f"the sampling time is too coarse for the path {between} (max omega * "
+                f"sample time = {phase_step:.3g} rad per sample); expected a sample time with "
+                f"omega * sample time < {_COARSE_PHASE_STEP:g} rad"
+            )
+        else:
+            text = (
+                f"the path passes through or near a kinematic singularity {between}; expected "
+                "a path away from singularities"
+            )
+        kind = "jump"
+    return ReferencePathError(f"{field}: got {value!r}; {text}", kind, float(t[k]), _pt(xk))
 
 
 @functools.lru_cache(maxsize=8)
@@ -203,8 +292,10 @@ def _cached(time_key, spec: ReferenceSection, robot_key, elbow: int) -> Referenc
 def make_reference(scenario: Scenario) -> Reference:
     """Sample the scenario's path on its time grid and map it to joint space (analytic).
 
-    Raises ``ValueError`` naming the time if the path leaves the workspace or comes within
-    :data:`SINGULAR_DET_TOL` of a singularity. Results are cached per (time grid, path, robot);
+    Raises :class:`ReferencePathError` (a :class:`~tdsmc.scenario.ScenarioError`, so a
+    ``ValueError``) naming the field to change and the time if the path leaves the workspace,
+    comes within :data:`SINGULAR_DET_TOL` of a singularity, is not continuous at the sampling
+    time or has non-finite derivatives. Results are cached per (time grid, path, robot);
     the returned arrays are read-only, so sharing them is safe.
     """
     robot = scenario.robot_model()

@@ -1699,6 +1699,9 @@ def reproduce(
             raise ValueError(f"plants: got {p!r}; expected a subset of {', '.join(PLANTS)}")
     if not plants:
         raise ValueError("plants: expected at least one plant")
+    from .scenario import preflight
+
+    scenario = preflight(scenario, plant=plants).scenario  # every check before any work
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)

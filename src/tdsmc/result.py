@@ -13,6 +13,23 @@ import numpy as np
 from . import metrics as _m
 from .io import atomic_write_bytes
 
+
+def _has_missing(v) -> bool:
+    """True if a metric value (a number or a per-joint array) has a NaN/inf entry."""
+    if isinstance(v, np.ndarray):
+        return bool(v.size) and not bool(np.isfinite(v).all())
+    return isinstance(v, float) and not np.isfinite(v)
+
+
+def _finite_or_none(v):
+    """Per-joint arrays -> lists, with every NaN/inf entry (and a NaN/inf number) as None."""
+    if isinstance(v, np.ndarray):
+        return [float(x) if np.isfinite(x) else None for x in v.tolist()]
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    return v
+
+
 ARRAY_FIELDS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau_applied")
 
 
@@ -92,32 +109,82 @@ class Result:
         return _m.convergence_time(self.t, self.e, self.scenario.metrics.convergence_tol_rad)
 
     def metrics(self) -> dict:
-        """Every measure of :mod:`tdsmc.metrics`, per joint, plus status and wall time."""
+        """Every measure of :mod:`tdsmc.metrics`, per joint, plus status and wall time.
+
+        Strict-JSON ready: a value that does not exist (a run that stopped before the RMSE
+        window, an error that never converges, an overflow) is ``None``, never NaN or inf, and
+        ``notes`` gives the reason, keyed like the value (``notes["rmse"]``). A run that stopped
+        inside the window gets a note saying over which span its measures were taken.
+        """
         t0, t1 = self.rmse_window
         sc = self.scenario
-        out = {
-            "status": self.status,
-            "message": self.message,
-            "t_stop": self.t_stop,
-            "controller": self.controller,
-            "plant": self.plant,
-            "rmse": _m.rmse(self.t, self.e, t0, t1),
-            "rmse_window_s": [t0, t1],
-            "max_abs_error": _m.max_abs_error(self.t, self.e, t0, t1),
-            "convergence_time_s": _m.convergence_time(
-                self.t, self.e, sc.metrics.convergence_tol_rad
-            ),
-            "convergence_tol_rad": sc.metrics.convergence_tol_rad,
-            "chattering": _m.chattering(
-                self.t, self.tau_applied, t0, t1, sc.metrics.chattering_cutoff_hz
-            ),
-            "chattering_cutoff_hz": sc.metrics.chattering_cutoff_hz,
-            "total_variation_rate": _m.total_variation_rate(self.t, self.tau_applied, t0, t1),
-            "energy": _m.energy(self.t, self.tau_applied),
-            "saturation_share": _m.saturation_share(self.tau_cmd, sc.tau_max_array()),
-            "wall_time_s": self.wall_time_s,
-        }
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
+        K = sc.time.sample_time_s
+        tol = sc.metrics.convergence_tol_rad
+        with np.errstate(all="ignore"):
+            e = self.e
+            out = {
+                "status": self.status,
+                "message": self.message,
+                "t_stop": self.t_stop,
+                "controller": self.controller,
+                "plant": self.plant,
+                "rmse": _m.rmse(self.t, e, t0, t1),
+                "rmse_window_s": [t0, t1],
+                "max_abs_error": _m.max_abs_error(self.t, e, t0, t1),
+                "convergence_time_s": _m.convergence_time(self.t, e, tol),
+                "convergence_tol_rad": tol,
+                "chattering": _m.chattering(
+                    self.t, self.tau_applied, t0, t1, sc.metrics.chattering_cutoff_hz
+                ),
+                "chattering_cutoff_hz": sc.metrics.chattering_cutoff_hz,
+                "total_variation_rate": _m.total_variation_rate(self.t, self.tau_applied, t0, t1),
+                "energy": _m.energy(self.t, self.tau_applied, dt=K),
+                "saturation_share": _m.saturation_share(self.tau_cmd, sc.tau_max_array()),
+                "wall_time_s": self.wall_time_s,
+            }
+        notes = self._metric_notes(out, t0, t1, tol)
+        clean = {k: _finite_or_none(v) for k, v in out.items()}
+        clean["notes"] = notes
+        return clean
+
+    def _metric_notes(self, out: dict, t0: float, t1: float, tol: float) -> dict[str, str]:
+        """Why a value of :meth:`metrics` is ``None`` (or partial), keyed like the value."""
+        n = len(self.t)
+        stop = None
+        if self.t_stop is not None:
+            stop = f"the run stopped ({self.status}) at t = {self.t_stop:g} s"
+        last = float(self.t[-1]) if n else None
+        notes: dict[str, str] = {}
+        windowed = ("rmse", "max_abs_error", "chattering", "total_variation_rate")
+        if n == 0:
+            reason = f"{stop or 'the run has no samples'}, before its first sample: no data"
+            for k in windowed + ("convergence_time_s", "saturation_share"):
+                notes[k] = reason
+            notes["energy"] = reason + " (0 over an empty run)"
+        elif last < t0 - 1e-12:
+            reason = f"{stop or f'the run ended at t = {last:g} s'}, before the RMSE window"
+            for k in windowed:
+                notes[k] = f"{reason} {t0:g}-{t1:g} s"
+        elif stop and last < t1 - 1e-12:
+            for k in windowed:
+                notes[k] = (
+                    f"{stop}: measured over {t0:g}-{last:g} s only, not the whole RMSE window "
+                    f"{t0:g}-{t1:g} s"
+                )
+        for k in ("chattering", "total_variation_rate"):
+            if k not in notes and _has_missing(out[k]):
+                need = 4 if k == "chattering" else 2
+                notes[k] = f"fewer than {need} samples in the RMSE window {t0:g}-{t1:g} s"
+        if "convergence_time_s" not in notes and _has_missing(out["convergence_time_s"]):
+            joints = [i for i, v in enumerate(out["convergence_time_s"]) if not np.isfinite(v)]
+            notes["convergence_time_s"] = (
+                f"joint(s) {', '.join(map(str, joints))}: |e| does not stay below {tol:g} rad "
+                f"until the end of the run{' (' + stop + ')' if stop else ''}"
+            )
+        for k, v in out.items():
+            if k not in notes and _has_missing(v):
+                notes[k] = "not measured" if k == "wall_time_s" else "not finite (float64 overflow)"
+        return notes
 
     # ---------------------------------------------------------------- persistence
     def save(self, path) -> Path:

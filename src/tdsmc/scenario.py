@@ -28,11 +28,15 @@ torque limits are symmetric, ``tau_min = -tau_max`` (section 4: ``tau_min = [-35
 
 from __future__ import annotations
 
+import difflib
+import functools
 import inspect
 import math
+import stat
 import tomllib
 import typing
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -48,7 +52,10 @@ from pydantic import (
 
 __all__ = [
     "DEFAULT_SUBSTEPS",
+    "MAX_FILE_BYTES",
+    "MAX_RUN_BYTES",
     "MAX_SAMPLES",
+    "SUBSTEPS_RANGE",
     "ROBOT_N_DOF",
     "DisturbanceSection",
     "DisturbanceTerm",
@@ -61,15 +68,35 @@ __all__ = [
     "RobotSection",
     "Scenario",
     "ScenarioError",
+    "Preflight",
     "TimeSection",
     "UncertaintySection",
     "available_scenarios",
+    "check_substeps",
+    "describe_changes",
     "load_scenario",
+    "preflight",
+    "run_memory",
     "scenario_dir",
 ]
 
 #: RK4 substeps per sample of the plant integration (``[time] substeps``).
 DEFAULT_SUBSTEPS = 2
+
+#: Allowed RK4 substeps per sample, for ``[time] substeps`` and every ``substeps`` override.
+SUBSTEPS_RANGE = (1, 1000)
+
+#: Largest memory (bytes) one run may need for its outputs, its reference trajectory and its
+#: disturbance table, as estimated by :func:`preflight` before any work (1 GiB). A scenario
+#: above it is refused with a message naming the fields to change.
+MAX_RUN_BYTES = 1 << 30
+
+#: Largest scenario file :func:`load_scenario` reads (1 MiB; the paper's is about 4 KiB).
+MAX_FILE_BYTES = 1 << 20
+
+#: Deepest nesting of lists and tables accepted in scenario data (the paper's deepest value,
+#: ``disturbance.terms[i].joint``, sits 4 levels down); deeper data is reported, not recursed.
+MAX_NESTING = 32
 
 #: Largest number of samples ``round(duration / sample_time) + 1`` a scenario may ask for
 #: (guards against a typo such as ``sample_time_s = 1e-9`` allocating gigabytes).
@@ -192,7 +219,7 @@ class _ModelMeta(type(BaseModel)):
         try:
             return super().__call__(*args, **kwargs)
         except ValidationError as exc:
-            raise ScenarioError.from_validation_error(exc, cls) from None
+            raise ScenarioError.from_validation_error(exc, cls, data=kwargs) from None
 
 
 class _Model(BaseModel, metaclass=_ModelMeta):
@@ -209,7 +236,7 @@ class TimeSection(_Model):
 
     duration_s: Pos = 20.0
     sample_time_s: Pos = 0.001
-    substeps: _int(ge=1, le=1000) = DEFAULT_SUBSTEPS
+    substeps: _int(ge=SUBSTEPS_RANGE[0], le=SUBSTEPS_RANGE[1]) = DEFAULT_SUBSTEPS
 
     @model_validator(mode="after")
     def _check(self) -> TimeSection:
@@ -364,68 +391,7 @@ class Scenario(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
-        problems: list[tuple[tuple[str | int, ...], Any, str]] = []
-        n = ROBOT_N_DOF[self.robot.model]
-        model = self.robot.model
-        for sec, key in (
-            ("friction", "viscous"),
-            ("friction", "coulomb"),
-            ("limits", "tau_max"),
-            ("initial", "q_offset_rad"),
-            ("initial", "qd_rad_s"),
-        ):
-            v = getattr(getattr(self, sec), key)
-            if len(v) != n:
-                problems.append(
-                    ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
-                )
-        for i, term in enumerate(self.disturbance.terms):
-            if term.joint >= n:
-                problems.append(
-                    (
-                        ("disturbance", "terms", i, "joint"),
-                        term.joint,
-                        f"a joint index in 0..{n - 1} ({model} has {n} joints)",
-                    )
-                )
-        T, K = self.time.duration_s, self.time.sample_time_s
-        steps = T / K
-        if abs(steps - round(steps)) > 1e-9 * steps:
-            problems.append(
-                (
-                    ("time", "sample_time_s"),
-                    K,
-                    f"a sample time dividing time.duration_s ({T!r}) into a whole number of "
-                    f"steps (it gives {steps:.6g})",
-                )
-            )
-        elif round(steps) + 1 > MAX_SAMPLES:
-            problems.append(
-                (
-                    ("time", "sample_time_s"),
-                    K,
-                    f"at most {MAX_SAMPLES} samples over time.duration_s ({T!r}); "
-                    f"it gives {round(steps) + 1}",
-                )
-            )
-        end = self.metrics.rmse_window_s[1]
-        if end > T:
-            problems.append(
-                (
-                    ("metrics", "rmse_window_s", 1),
-                    end,
-                    f"a number <= time.duration_s ({T!r})",
-                )
-            )
-        nyquist = 0.5 / K
-        if self.metrics.chattering_cutoff_hz >= nyquist:
-            problems.append(
-                (
-                    ("metrics", "chattering_cutoff_hz"),
-                    self.metrics.chattering_cutoff_hz,
-                    f"a number < the Nyquist frequency 0.5 / time.sample_time_s = {nyquist:g} Hz",
-                )
-            )
+        problems = _cross_problems(lambda path, whole=True: _get_path(self, path))
         if problems:
             raise _Problems(problems)
         return self
@@ -435,10 +401,14 @@ class Scenario(_Model):
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str | None = None) -> Scenario:
         """Validate a (TOML-shaped) mapping; raise :class:`ScenarioError` listing all problems."""
+        if isinstance(data, (Mapping, list, tuple)):
+            data = _limit_nesting(data)
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
-            raise ScenarioError.from_validation_error(exc, cls, source=source) from None
+            raise ScenarioError.from_validation_error(exc, cls, source=source, data=data) from None
+        except RecursionError:  # pragma: no cover - _limit_nesting prevents it
+            raise ScenarioError(["data nested too deeply"], source=source) from None
 
     @classmethod
     def from_toml(cls, text: str, *, source: str | None = None) -> Scenario:
@@ -447,6 +417,10 @@ class Scenario(_Model):
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
+        except RecursionError:
+            raise ScenarioError(
+                ["invalid TOML: arrays or inline tables nested too deeply to parse"], source=source
+            ) from None
         return cls.from_dict(data, source=source)
 
     def to_dict(self) -> dict[str, Any]:
@@ -471,14 +445,34 @@ class Scenario(_Model):
         """Validated copy with several fields set.
 
         ``overrides`` maps dotted paths to values; keyword arguments use ``__`` for the dots
-        (``with_overrides(time__substeps=4, seed=3)``).
+        (``with_overrides(time__substeps=4, seed=3)``). Unless the overrides set them, a copy
+        that differs gets its own identity: the name gains ``+overrides`` (``"paper"`` ->
+        ``"paper+overrides"``) and the description lists the changes (:func:`describe_changes`).
         """
         items = dict(overrides or {})
         items.update({k.replace("__", "."): v for k, v in kwargs.items()})
         data: Any = self.model_dump(mode="python")
         for path, value in items.items():
             data = _set_path(data, path.split("."), value, path)
-        return type(self).from_dict(data)
+        new = type(self).from_dict(data)
+        if not _changes(new, self):
+            return new
+        suffix = "+overrides"
+        generated = self.description == _PAPER_DESCRIPTION or self.description.startswith(
+            _CHANGES_PREFIX
+        )
+        update = {}
+        if generated and self.name in ("paper", "paper" + suffix) and not _changes(new, Scenario()):
+            # overridden back to the paper's values: the paper again
+            update = {"name": "paper", "description": _PAPER_DESCRIPTION}
+        else:
+            # a changed scenario is not the one it came from: "paper" -> "paper+overrides"
+            update["name"] = self.name if self.name.endswith(suffix) else self.name + suffix
+            update["description"] = (
+                describe_changes(new) if generated else describe_changes(new, base=self)
+            )
+        update = {k: v for k, v in update.items() if k not in items}
+        return new.model_copy(update=update)
 
     # ---------------------------------------------------------------- accessors for the sim
 
@@ -535,6 +529,142 @@ class Scenario(_Model):
         return FaraAT2(elbow=self.robot.elbow)
 
 
+# ------------------------------------------------------------------------ cross-field checks
+
+
+class _Bad:
+    """Marker: the field at this path did not validate (its cross-field checks are skipped)."""
+
+
+_BAD = _Bad()
+
+
+def _get_path(node: Any, path: tuple[str | int, ...]) -> Any:
+    for part in path:
+        node = node[part] if isinstance(part, int) else getattr(node, part)
+    return node
+
+
+def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
+    """The rules that relate fields to each other; ``get(path)`` gives a field's value or _BAD.
+
+    Run by the model validator on a valid scenario, and on the raw data of an invalid one (with
+    the fields that failed marked _BAD), so that every problem is reported in one pass.
+    """
+    problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    model = get(("robot", "model"))
+    n = ROBOT_N_DOF.get(model) if isinstance(model, str) else None
+    if n is not None:
+        for sec, key in (
+            ("friction", "viscous"),
+            ("friction", "coulomb"),
+            ("limits", "tau_max"),
+            ("initial", "q_offset_rad"),
+            ("initial", "qd_rad_s"),
+        ):
+            v = get((sec, key))
+            if not isinstance(v, _Bad) and len(v) != n:
+                problems.append(
+                    ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
+                )
+        terms = get(("disturbance", "terms"), False)
+        n_terms = len(terms) if isinstance(terms, (list, tuple)) else 0
+        for i in range(n_terms):
+            joint = get(("disturbance", "terms", i, "joint"))
+            if not isinstance(joint, _Bad) and joint >= n:
+                problems.append(
+                    (
+                        ("disturbance", "terms", i, "joint"),
+                        joint,
+                        f"a joint index in 0..{n - 1} ({model} has {n} joints)",
+                    )
+                )
+    T, K = get(("time", "duration_s")), get(("time", "sample_time_s"))
+    if not isinstance(T, _Bad) and not isinstance(K, _Bad):
+        steps = T / K
+        if not math.isfinite(steps):
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"a sample time giving a finite number of steps over time.duration_s ({T!r})",
+                )
+            )
+        elif abs(steps - round(steps)) > 1e-9 * steps:
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"a sample time dividing time.duration_s ({T!r}) into a whole number of "
+                    f"steps (it gives {steps:.6g})",
+                )
+            )
+        elif round(steps) + 1 > MAX_SAMPLES:
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"at most {MAX_SAMPLES} samples over time.duration_s ({T!r}); "
+                    f"it gives {round(steps) + 1}",
+                )
+            )
+    window = get(("metrics", "rmse_window_s"))
+    if not isinstance(T, _Bad) and not isinstance(window, _Bad) and window[1] > T:
+        problems.append(
+            (("metrics", "rmse_window_s", 1), window[1], f"a number <= time.duration_s ({T!r})")
+        )
+    cutoff = get(("metrics", "chattering_cutoff_hz"))
+    if not isinstance(K, _Bad) and not isinstance(cutoff, _Bad):
+        nyquist = 0.5 / K
+        if cutoff >= nyquist:
+            problems.append(
+                (
+                    ("metrics", "chattering_cutoff_hz"),
+                    cutoff,
+                    f"a number < the Nyquist frequency 0.5 / time.sample_time_s = {nyquist:g} Hz",
+                )
+            )
+    return problems
+
+
+def _raw_getter(data: Any, bad_locs: list[tuple[str | int, ...]]):
+    """``get`` for :func:`_cross_problems` on raw (unvalidated) data: a value that did not
+    validate (any error at, above or below its path) is _BAD; an absent one is its default."""
+    paper = Scenario.model_construct()  # defaults without validation (no recursion)
+
+    def get(path: tuple[str | int, ...], whole: bool = True) -> Any:
+        # whole=False: only an error at or above the path makes it _BAD (a list whose items
+        # are checked one by one)
+        for loc in bad_locs:
+            above = len(loc) <= len(path) and tuple(path[: len(loc)]) == loc
+            below = len(loc) > len(path) and loc[: len(path)] == tuple(path)
+            if above or (whole and below):
+                return _BAD
+        node: Any = data
+        default: Any = paper
+        for part in path:
+            if default is not _BAD:
+                try:
+                    default = default[part] if isinstance(part, int) else getattr(default, part)
+                except (IndexError, AttributeError):
+                    default = _BAD
+            if node is _BAD:
+                continue
+            if isinstance(part, str) and isinstance(node, Mapping) and part in node:
+                node = node[part]
+            elif isinstance(part, int) and isinstance(node, (list, tuple)) and part < len(node):
+                node = node[part]
+            elif isinstance(part, str) and isinstance(node, BaseModel) and hasattr(node, part):
+                node = getattr(node, part)
+            elif isinstance(part, str) and isinstance(node, Mapping):
+                node = _BAD  # absent: use the default
+            else:
+                return _BAD
+        return default if node is _BAD else node
+
+    return get
+
+
 # ------------------------------------------------------------------------------------- errors
 
 
@@ -549,20 +679,77 @@ class ScenarioError(ValueError):
 
     @classmethod
     def from_validation_error(
-        cls, exc: ValidationError, root: type[BaseModel] = Scenario, source: str | None = None
+        cls,
+        exc: ValidationError,
+        root: type[BaseModel] = Scenario,
+        source: str | None = None,
+        data: Any = None,
     ) -> ScenarioError:
+        """One line per problem of ``exc``; with the raw ``data`` of a :class:`Scenario`, also
+        the cross-field problems among the fields that did validate (all problems at once)."""
         lines: list[str] = []
-        for err in exc.errors(include_url=False):
+        errors = exc.errors(include_url=False)
+        for err in errors:
             lines.extend(_describe_error(err, root))
+        if root is Scenario and isinstance(data, Mapping):
+            get = _raw_getter(data, [tuple(e["loc"]) for e in errors])
+            lines.extend(
+                f"{_dotted(loc)}: got {_show(v)}; expected {what}"
+                for loc, v, what in _cross_problems(get)
+            )
         return cls(lines, source=source)
 
 
-def _show(v: Any) -> str:
+def _show(v: Any, limit: int = 120) -> str:
+    """``repr`` of a value for a message, shortened when long (a 10**6-item list, a 500-deep
+    nest) so that the message stays readable."""
     if isinstance(v, tuple):
         v = list(v)
     if isinstance(v, BaseModel):
         v = v.model_dump(mode="json")
-    return repr(v)
+    try:
+        text = repr(v)
+    except RecursionError:  # pragma: no cover - deep data is cut by _limit_nesting first
+        text = f"<{type(v).__name__} nested too deeply to show>"
+    if len(text) > limit:
+        size = f", {len(v)} items" if isinstance(v, (list, dict, str)) else ""
+        text = f"{text[: limit - 20]}... ({len(text)} characters{size})"
+    return text
+
+
+class _TooDeep:
+    """Stands in for data nested deeper than :data:`MAX_NESTING` (so that validation reports
+    it as a wrong value, together with every other problem, instead of recursing into it)."""
+
+    def __repr__(self) -> str:
+        return f"<lists or tables nested more than {MAX_NESTING} levels deep>"
+
+
+def _limit_nesting(data: Any) -> Any:
+    """Copy of ``data`` with every list/table deeper than :data:`MAX_NESTING` replaced by a
+    :class:`_TooDeep` marker. Iterative: no recursion, whatever the depth."""
+
+    def shallow(node: Any) -> Any:
+        if isinstance(node, Mapping):
+            return dict(node)
+        if isinstance(node, (list, tuple)):
+            return list(node)
+        return node
+
+    root = shallow(data)
+    stack = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        keys = list(node) if isinstance(node, dict) else range(len(node))
+        for k in keys:
+            child = node[k]
+            if isinstance(child, (Mapping, list, tuple)):
+                if depth >= MAX_NESTING:
+                    node[k] = _TooDeep()
+                else:
+                    node[k] = shallow(child)
+                    stack.append((node[k], depth + 1))
+    return root
 
 
 def _dotted(loc: tuple[str | int, ...]) -> str:
@@ -724,15 +911,20 @@ def available_scenarios() -> list[str]:
     return sorted(p.stem for p in scenario_dir().glob("*.toml"))
 
 
+def _is_path(name_or_path: str | Path) -> bool:
+    """A Path, or a string with a path separator or a ``.toml`` suffix (else a shipped name)."""
+    if isinstance(name_or_path, Path):
+        return True
+    return "/" in name_or_path or "\\" in name_or_path or name_or_path.endswith(".toml")
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a shipped scenario by name (``"paper"``) or a TOML file by path.
 
     A string without a path separator and without a ``.toml`` suffix is a shipped name;
     anything else is a path. Problems raise :class:`ScenarioError` prefixed by the file.
     """
-    if isinstance(name_or_path, str) and not (
-        "/" in name_or_path or "\\" in name_or_path or name_or_path.endswith(".toml")
-    ):
+    if isinstance(name_or_path, str) and not _is_path(name_or_path):
         path = scenario_dir() / f"{name_or_path}.toml"
         if not path.is_file():
             names = ", ".join(available_scenarios()) or "none"
@@ -742,19 +934,345 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                     "pass a path to a .toml file for your own"
                 ]
             )
-    else:
+    elif isinstance(name_or_path, (str, Path)):
         path = Path(name_or_path)
+    else:
+        raise ScenarioError(
+            [
+                f"scenario: got {_show(name_or_path)}; expected a shipped name "
+                f"({', '.join(available_scenarios())}) or a path to a .toml file"
+            ]
+        )
     source = str(path)
     try:
-        raw = path.read_bytes()
+        st = path.stat()
     except FileNotFoundError:
         raise ScenarioError(["no such file"], source=source) from None
+    except (OSError, ValueError) as exc:
+        raise ScenarioError([f"cannot read file: {_os_reason(exc)}"], source=source) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError(["is a directory; expected a .toml file"], source=source)
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(["not a regular file; expected a .toml file"], source=source)
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(
+            [
+                f"file of {st.st_size} bytes; a scenario file is at most {MAX_FILE_BYTES} bytes "
+                "(tdsmc.scenario.MAX_FILE_BYTES)"
+            ],
+            source=source,
+        )
+    try:
+        with path.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise ScenarioError([f"cannot read file: {exc.strerror or exc}"], source=source) from None
+        raise ScenarioError([f"cannot read file: {_os_reason(exc)}"], source=source) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            [f"file larger than {MAX_FILE_BYTES} bytes (tdsmc.scenario.MAX_FILE_BYTES)"],
+            source=source,
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(
             [f"invalid TOML: not UTF-8 (byte offset {exc.start})"], source=source
         ) from None
-    return Scenario.from_toml(text, source=source)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
+    except RecursionError:
+        raise ScenarioError(
+            ["invalid TOML: arrays or inline tables nested too deeply to parse"], source=source
+        ) from None
+    if not data:
+        raise ScenarioError(
+            [
+                "the file sets no field; a scenario file changes at least one field of the "
+                "paper's scenario. To run the paper's scenario itself, name it: 'paper' "
+                '(tdsmc check paper, tdsmc simulate --scenario paper, load_scenario("paper"))'
+            ],
+            source=source,
+        )
+    given = set(data)
+    if "name" not in data:
+        # a partial file is not the paper: it is named after the file (ts.toml -> "ts")
+        data["name"] = path.stem if path.stem and path.stem != "paper" else "paper+overrides"
+    sc = Scenario.from_dict(data, source=source)
+    if "description" not in given:
+        sc = sc.model_copy(update={"description": describe_changes(sc)})
+    return sc
+
+
+def _os_reason(exc: BaseException) -> str:
+    return getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = d
+    return out
+
+
+def _changes(new: Scenario, old: Scenario) -> list[str]:
+    """``field = new (paper: old)`` for every field of ``new`` that differs from ``old``
+    (name, description excluded); a list field is compared whole."""
+    a = _flat({k: v for k, v in new.to_dict().items() if k not in ("name", "description")})
+    b = _flat({k: v for k, v in old.to_dict().items() if k not in ("name", "description")})
+    return [f"{k} = {_show(a[k], 60)} (was {_show(b.get(k), 60)})" for k in a if a[k] != b.get(k)]
+
+
+_CHANGES_PREFIX = "The paper's section-4 scenario with these changes: "
+
+
+def describe_changes(scenario: Scenario, base: Scenario | None = None) -> str:
+    """A description of ``scenario`` generated from how it differs from ``base`` (default: the
+    paper's scenario), e.g. ``"The paper's section-4 scenario with these changes:
+    time.sample_time_s = 0.002 (was 0.001)."``. Partial scenario files and
+    :meth:`Scenario.with_overrides` describe themselves with it."""
+    if base is None:
+        changes = _changes(scenario, Scenario())
+        if not changes:
+            return "The paper's section-4 scenario, unchanged."
+        return _CHANGES_PREFIX + "; ".join(changes) + "."
+    changes = _changes(scenario, base)
+    return f"{base.description.rstrip()} Changed: {'; '.join(changes) or 'nothing'}."
+
+
+# ----------------------------------------------------------------------------------- pre-flight
+
+
+def _did_you_mean(value: Any, choices: typing.Sequence[str]) -> str:
+    if isinstance(value, str):
+        close = difflib.get_close_matches(value, list(choices), n=1, cutoff=0.6)
+        if close:
+            return f" (did you mean {close[0]!r}?)"
+    return ""
+
+
+def check_substeps(substeps: Any, name: str = "substeps") -> list[str]:
+    """Problems with a ``substeps`` override (``None`` means the scenario's): it is checked
+    exactly like ``[time] substeps``, an integer in :data:`SUBSTEPS_RANGE` (not a bool, not a
+    float, not a string). Returns one message per problem (empty when valid)."""
+    lo, hi = SUBSTEPS_RANGE
+    if substeps is None:
+        return []
+    ok_type = isinstance(substeps, (int, np.integer)) and not isinstance(substeps, (bool, np.bool_))
+    if ok_type and lo <= substeps <= hi:
+        return []
+    return [
+        f"{name}: got {_show(substeps)}; expected an integer in {lo}..{hi} (like time.substeps) "
+        "or None for the scenario's"
+    ]
+
+
+@dataclass(frozen=True)
+class Preflight:
+    """What :func:`preflight` checked: the loaded scenario, the resolved controller (``None``
+    when none was given), the plants, the RK4 substeps every run will use, the reference
+    trajectory (already computed, cached) and the estimated memory of one run (bytes)."""
+
+    scenario: Scenario
+    controller: Any
+    plants: tuple[str, ...]
+    substeps: int
+    reference: Any
+    run_bytes: int
+
+    def summary(self) -> str:
+        """One line: name, samples, substeps, memory per run."""
+        return (
+            f"{self.scenario.name}, {self.scenario.n_steps} samples, {self.substeps} substeps, "
+            f"about {_fmt_bytes(self.run_bytes)} per run"
+        )
+
+
+@functools.cache
+def _controller_scenario_error() -> type[ScenarioError]:
+    from .controllers import ControllerError
+
+    class ControllerScenarioError(ScenarioError, ControllerError):
+        """The problems of a pre-flight that include an unknown controller."""
+
+    ControllerScenarioError.__module__ = __name__
+    return ControllerScenarioError
+
+
+def _fmt_bytes(n: float) -> str:
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | None = None,
+               n_internals: int | None = None) -> dict[str, int]:  # fmt: skip
+    """Estimated bytes one run allocates, by part: ``outputs`` (q, qd, tau_cmd, tau_applied and
+    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t and six
+    ``(n_steps, 3)`` arrays) and ``disturbance_table`` (closed-form plant only: 9 float64 per
+    RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
+    any shipped controller records, so that the estimate does not depend on the controller."""
+    from .controllers import REGISTRY
+
+    n, n_steps = scenario.n_dof, scenario.n_steps
+    sub = scenario.time.substeps if substeps is None else int(substeps)
+    if n_internals is None:
+        n_internals = max(len(c().internals) for c in REGISTRY.values())
+    parts = {
+        "outputs": 8 * n_steps * n * (4 + max(n_internals, 1)),
+        "reference": 8 * n_steps * (1 + 6 * 3),
+        "disturbance_table": 8 * 9 * max(n_steps - 1, 0) * sub if plant == "closed-form" else 0,
+    }
+    return parts
+
+
+def preflight(scenario: Any = "paper", controller: Any = None, plant: Any = "closed-form",
+              substeps: Any = None, *, max_bytes: int | None = None) -> Preflight:  # fmt: skip
+    """Check, before any work, everything a run needs; raise one :class:`ScenarioError` with
+    every problem found, else return what was checked (:class:`Preflight`).
+
+    :func:`tdsmc.simulate`, :func:`tdsmc.simulate_many`, :func:`tdsmc.report.reproduce` and
+    ``tdsmc check`` all call it, so ``check`` rejects exactly what a run would. Checked:
+
+    * the scenario loads and validates (a name, a path or a :class:`Scenario`);
+    * ``controller`` (a name, with "did you mean", or a parameter object), ``plant`` (a name or
+      a sequence of names) and ``substeps`` (:func:`check_substeps`);
+    * the run fits in memory: :func:`run_memory` at most ``max_bytes`` (default
+      :data:`MAX_RUN_BYTES`);
+    * the reference path is inside the workspace, away from singularities and continuous at
+      the sampling time (:func:`tdsmc.reference.make_reference`, then cached);
+    * the initial state ``q(0) = q_d(0) + initial.q_offset_rad``, ``qd(0) = initial.qd_rad_s``
+      lies inside the divergence bounds (else the run would stop at its first sample).
+    """
+    from .controllers import REGISTRY, ControllerError, ControllerParams
+
+    problems: list[str] = []
+    sc: Scenario | None = None
+    source: str | None = None
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        try:
+            sc = load_scenario(scenario)
+        except ScenarioError as exc:
+            problems.extend(exc.problems)
+            source = exc.source
+        if isinstance(scenario, (str, Path)) and _is_path(scenario):
+            source = str(scenario)  # later problems are prefixed by the file, like load's
+    ctrl = None
+    ctrl_bad = False
+    if controller is not None:
+        if isinstance(controller, ControllerParams):
+            ctrl = controller
+        elif isinstance(controller, str) and controller in REGISTRY:
+            try:
+                ctrl = REGISTRY[controller]()
+            except ControllerError as exc:  # pragma: no cover - the defaults are valid
+                problems.append(str(exc))
+        else:
+            ctrl_bad = True
+            problems.append(
+                f"controller: got {_show(controller)}; expected one of {', '.join(REGISTRY)} "
+                f"or a controller parameter object{_did_you_mean(controller, list(REGISTRY))}"
+            )
+    from .sim import PLANTS
+
+    plants = (plant,) if isinstance(plant, str) or not isinstance(plant, (list, tuple)) else plant
+    plants = tuple(plants)
+    if not plants:
+        problems.append(f"plant: expected at least one of {', '.join(PLANTS)}")
+    for p in plants:
+        if not (isinstance(p, str) and p in PLANTS):
+            problems.append(
+                f"plant: got {_show(p)}; expected one of {', '.join(PLANTS)}"
+                f"{_did_you_mean(p, PLANTS)}"
+            )
+    sub_problems = check_substeps(substeps)
+    problems.extend(sub_problems)
+    # an unknown controller is also a ControllerError, as tdsmc.controllers.resolve raises
+    error = _controller_scenario_error() if ctrl_bad else ScenarioError
+    if sc is None or sub_problems:
+        raise error(problems, source=source)
+    sub = sc.time.substeps if substeps is None else int(substeps)
+    ref = None
+    cap = MAX_RUN_BYTES if max_bytes is None else max_bytes
+    n_int = max(len(c().internals) for c in REGISTRY.values())
+    if ctrl is not None:
+        n_int = max(n_int, len(ctrl.internals))
+    valid_plants = [p for p in plants if isinstance(p, str) and p in PLANTS] or ["closed-form"]
+    parts = max(
+        (run_memory(sc, p, sub, n_int) for p in valid_plants), key=lambda d: sum(d.values())
+    )
+    run_bytes = sum(parts.values())
+    if run_bytes > cap:
+        problems.append(_memory_problem(sc, parts, run_bytes, cap, substeps))
+    else:
+        ref = _reference_problems(sc, problems)
+        if ref is not None:
+            problems.extend(_initial_problems(sc, ref))
+    if problems:
+        raise error(problems, source=source)
+    return Preflight(sc, ctrl, plants, sub, ref, run_bytes)
+
+
+def _memory_problem(sc: Scenario, parts: dict[str, int], total: int, cap: int,
+                    substeps: Any) -> str:  # fmt: skip
+    T, K = sc.time.duration_s, sc.time.sample_time_s
+    detail = ", ".join(f"{k.replace('_', ' ')} {_fmt_bytes(v)}" for k, v in parts.items() if v)
+    if parts["disturbance_table"] > parts["outputs"] + parts["reference"]:
+        field = "substeps" if substeps is not None else "time.substeps"
+        value = substeps if substeps is not None else sc.time.substeps
+        fix = f"lower {field}, shorten time.duration_s, or lengthen time.sample_time_s"
+    else:
+        field, value = "time.duration_s", T
+        fix = "shorten time.duration_s or lengthen time.sample_time_s"
+    return (
+        f"{field}: got {_show(value)}; the run would need about {_fmt_bytes(total)} "
+        f"({sc.n_steps} samples at {K!r} s: {detail}), above the limit of {_fmt_bytes(cap)} "
+        f"per run (tdsmc.scenario.MAX_RUN_BYTES); {fix}"
+    )
+
+
+def _reference_problems(sc: Scenario, problems: list[str]):
+    from .reference import ReferencePathError, make_reference
+
+    try:
+        return make_reference(sc)
+    except ReferencePathError as exc:
+        problems.append(exc.problem)
+        return None
+
+
+def _initial_problems(sc: Scenario, ref) -> list[str]:
+    out: list[str] = []
+    max_q, max_qd = sc.divergence.max_abs_q_rad, sc.divergence.max_abs_qd_rad_s
+    offset = np.asarray(sc.initial.q_offset_rad, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        q0 = ref.q[0] + offset
+    qd0 = np.asarray(sc.initial.qd_rad_s, dtype=np.float64)
+    fmt = lambda a: "[" + ", ".join(f"{x:.6g}" for x in a) + "]"  # noqa: E731
+    bad_q = [i for i in range(len(q0)) if not abs(q0[i]) <= max_q]
+    if bad_q:
+        i = bad_q[0]
+        ref_itself = bool((np.abs(ref.q[0]) > max_q).any())  # the bound excludes q_d(0) itself
+        field = "divergence.max_abs_q_rad" if ref_itself else "initial.q_offset_rad"
+        value = max_q if ref_itself else list(sc.initial.q_offset_rad)
+        out.append(
+            f"{field}: got {_show(value)}; the initial state q(0) = q_d(0) + "
+            f"initial.q_offset_rad = {fmt(q0)} rad is outside the divergence bound "
+            f"|q| <= divergence.max_abs_q_rad = {max_q!r} rad (joint {i}): the run would stop "
+            "at t = 0; expected |q(0)| within the bound"
+        )
+    bad_qd = [i for i in range(len(qd0)) if not abs(qd0[i]) <= max_qd]
+    if bad_qd:
+        out.append(
+            f"initial.qd_rad_s: got {_show(list(sc.initial.qd_rad_s))}; outside the divergence "
+            f"bound |qd| <= divergence.max_abs_qd_rad_s = {max_qd!r} rad/s (joint {bad_qd[0]}): "
+            "the run would stop at t = 0"
+        )
+    return out

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit, njit_inline
-from .controllers import ControllerParams, resolve
+from .controllers import ControllerParams
 from .controllers.common import saturate
 from .controllers.ctc import ctc_kernel
 from .controllers.gntsmc import gntsmc_kernel
@@ -338,21 +338,24 @@ def simulate(scenario="paper", controller="proposed", plant: str = "closed-form"
     ``scenario``: a :class:`~tdsmc.scenario.Scenario`, ``"paper"`` or a path to a TOML file.
     ``controller``: a name (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``) or a
     parameter object. ``plant``: ``"closed-form"`` (compiled RK4) or ``"mujoco"``.
-    ``substeps`` overrides the scenario's RK4 substeps per sample. For many runs at once, see
-    :func:`simulate_many`.
+    ``substeps`` overrides the scenario's RK4 substeps per sample (an integer in 1..1000, like
+    ``[time] substeps``). For many runs at once, see :func:`simulate_many`.
+
+    Everything is checked first by :func:`tdsmc.scenario.preflight` (the same checks as
+    ``tdsmc check``): any problem raises one :class:`~tdsmc.scenario.ScenarioError` listing
+    them all, before any work.
     """
-    job = _resolve_job(scenario, controller, plant, substeps)
-    return _run_job(job, make_reference(job[0]))
+    job, ref = _resolve_job(scenario, controller, plant, substeps)
+    return _run_job(job, ref)
 
 
 def _resolve_job(scenario, controller, plant, substeps):
-    from .scenario import Scenario, load_scenario
+    """Pre-flight one job: ``((scenario, controller, plant, substeps), reference)``."""
+    from .scenario import preflight
 
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    if plant not in PLANTS:
-        raise ValueError(f"plant: got {plant!r}; expected one of {', '.join(PLANTS)}")
-    return scenario, resolve(controller), plant, substeps
+    # one plant per job: a sequence here is reported as a wrong value, not taken as several
+    pf = preflight(scenario, controller, plant if isinstance(plant, str) else [plant], substeps)
+    return (pf.scenario, pf.controller, plant, pf.substeps), pf.reference
 
 
 def _run_job(job, ref, scenario_toml=None, dist=None) -> Result:
@@ -372,21 +375,54 @@ _JOB_KEYS = ("scenario", "controller", "plant", "substeps")
 
 def _job_args(job, index: int) -> tuple:
     """A job of :func:`simulate_many` -> the arguments of :func:`simulate`, in order."""
+    from .scenario import ScenarioError, _did_you_mean, _show
+
     if isinstance(job, dict):
-        unknown = sorted(set(job) - set(_JOB_KEYS))
+        unknown = [k for k in job if k not in _JOB_KEYS]
         if unknown:
-            raise ValueError(
-                f"jobs[{index}]: unknown key(s) {', '.join(map(repr, unknown))}; expected "
-                f"{', '.join(_JOB_KEYS)}"
+            hints = "".join(_did_you_mean(k, _JOB_KEYS) for k in unknown)
+            raise ScenarioError(
+                [
+                    f"jobs[{index}]: unknown key(s) {', '.join(map(_show, unknown))}{hints}; "
+                    f"expected keys among {', '.join(_JOB_KEYS)}"
+                ]
             )
         return (job.get("scenario", "paper"), job.get("controller", "proposed"),
                 job.get("plant", "closed-form"), job.get("substeps"))  # fmt: skip
     if isinstance(job, (tuple, list)) and 1 <= len(job) <= 4:
         return tuple(job) + ("paper", "proposed", "closed-form", None)[len(job) :]
-    raise ValueError(
-        f"jobs[{index}]: got {job!r}; expected a (scenario, controller) pair or a dict with "
-        f"keys among {', '.join(_JOB_KEYS)}"
+    raise ScenarioError(
+        [
+            f"jobs[{index}]: got {_show(job)}; expected a (scenario, controller[, plant"
+            f"[, substeps]]) tuple or a dict with keys among {', '.join(_JOB_KEYS)}"
+        ]
     )
+
+
+def _preflight_jobs(jobs):
+    """Pre-flight every job of :func:`simulate_many`: ``(specs, {scenario: reference})``, or
+    one ScenarioError listing the problems of every job (``jobs[i]: ...``)."""
+    from .scenario import ScenarioError
+
+    if isinstance(jobs, (str, bytes, dict)) or not hasattr(jobs, "__iter__"):
+        raise ScenarioError(
+            [f"jobs: got {type(jobs).__name__}; expected a list of jobs (tuples or dicts)"]
+        )
+    specs, refs, problems = [], {}, []
+    for i, job in enumerate(jobs):
+        try:
+            spec, ref = _resolve_job(*_job_args(job, i))
+        except ScenarioError as exc:
+            problems.extend(
+                line if line.startswith(f"jobs[{i}]") else f"jobs[{i}]: {line}"
+                for line in str(exc).splitlines()
+            )
+            continue
+        specs.append(spec)
+        refs.setdefault(spec[0], ref)
+    if problems:
+        raise ScenarioError(problems)
+    return specs, refs
 
 
 def default_workers() -> int:
@@ -403,7 +439,9 @@ def simulate_many(jobs, n_workers: int | None = None) -> list[Result]:
     A job is a ``(scenario, controller)`` pair (optionally followed by ``plant`` and
     ``substeps``, as the positional arguments of :func:`simulate`) or a dict with keys among
     ``scenario``, ``controller``, ``plant``, ``substeps``. Each result is identical, bit for bit,
-    to ``simulate(*job)`` (only ``wall_time_s`` differs).
+    to ``simulate(*job)`` (only ``wall_time_s`` differs). Every job is checked first
+    (:func:`tdsmc.scenario.preflight`): the problems of all jobs are raised together, as one
+    :class:`~tdsmc.scenario.ScenarioError` with lines ``jobs[i]: ...``, before any run starts.
 
     The reference trajectory is computed once per distinct scenario and the disturbance table
     (:func:`stage_disturbances`) once per distinct scenario and substeps, in the calling
@@ -413,18 +451,16 @@ def simulate_many(jobs, n_workers: int | None = None) -> list[Result]:
     the inputs, building the result) take turns. MuJoCo jobs (``plant="mujoco"``) run their
     Python loop under the GIL and gain little. The first exception raised by a job is re-raised.
     """
-    specs = [_resolve_job(*_job_args(job, i)) for i, job in enumerate(jobs)]
-    refs: dict = {}
+    specs, refs = _preflight_jobs(jobs)
     tomls: dict = {}
     dists: dict = {}
     keys = []
     for sc, ctrl, plant, substeps in specs:
-        if sc not in refs:
-            refs[sc] = make_reference(sc)
+        if sc not in tomls:
             tomls[sc] = sc.to_toml()
         key = None
         if plant == "closed-form":
-            key = (sc, sc.time.substeps if substeps is None else int(substeps))
+            key = (sc, substeps)
             if key not in dists:
                 li = prepare(sc, ctrl, ref=refs[sc], substeps=substeps)
                 dists[key] = stage_disturbances(li)

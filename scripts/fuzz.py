@@ -1,0 +1,88 @@
+"""Run the fuzz tests (every ``tests/test_fuzz_*.py``) for a long run and print a summary.
+
+    python scripts/fuzz.py --examples 10000 [--only scenario] [pytest args...]
+
+Each fuzz test runs under the hypothesis profile ``long`` (tests/conftest.py) with ``N``
+examples; the summary gives, per test, the examples run, the failures and the wall time, and the
+machine. A failing example is printed by hypothesis with the ``@reproduce_failure`` blob that
+replays it. Exit code 0 when nothing failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+_STATS = re.compile(r"(\d+) passing, (\d+) failing, and (\d+) invalid")
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{platform.system()} {platform.release()}, {cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--examples", type=int, default=10000, help="examples per fuzz test")
+    ap.add_argument("--only", action="append", default=[], help="run tests/test_fuzz_ONLY.py")
+    args, extra = ap.parse_known_args(argv)
+    if args.examples < 1:
+        ap.error("--examples: expected an integer >= 1")
+    files = sorted((ROOT / "tests").glob("test_fuzz_*.py"))
+    if args.only:
+        files = [f for f in files if f.stem.removeprefix("test_fuzz_") in args.only]
+    if not files:
+        ap.error("no tests/test_fuzz_*.py to run")
+    env = dict(os.environ, HYPOTHESIS_PROFILE="long", TDSMC_FUZZ_EXAMPLES=str(args.examples))
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(ROOT / "src")] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
+    )
+    rows, any_failed = [], False
+    for f in files:
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
+               "--hypothesis-show-statistics", str(f.relative_to(ROOT)), *extra]  # fmt: skip
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        out = proc.stdout + proc.stderr
+        passing = failing = invalid = 0
+        for m in _STATS.finditer(out):
+            passing += int(m[1])
+            failing += int(m[2])
+            invalid += int(m[3])
+        failed_tests = len(re.findall(r"^FAILED ", out, flags=re.M))
+        ok = proc.returncode == 0
+        any_failed |= not ok
+        rows.append((f.name, passing + failing, failing, failed_tests, wall, ok))
+        sys.stdout.write(out if not ok else "")
+        events = re.findall(r"^\s+\* (\d+\.?\d*%, .+)$", out, flags=re.M)
+        if events:
+            print(f"{f.name} events: " + "; ".join(events))
+    print(f"\nfuzz run: {args.examples} examples per test; {_machine()}")
+    print("examples: passing + failing test cases over every fuzz test of the file (hypothesis)")
+    print(f"{'file':<28} {'examples':>9} {'failing':>8} {'failed tests':>13} {'wall':>9}")
+    for name, n, failing, failed_tests, wall, ok in rows:
+        print(
+            f"{name:<28} {n:>9} {failing:>8} {failed_tests:>13} {wall:>8.1f}s"
+            + ("" if ok else "  FAILED")
+        )
+    return 1 if any_failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
