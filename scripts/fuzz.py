@@ -21,7 +21,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-_STATS = re.compile(r"(\d+) passing, (\d+) failing, and (\d+) invalid")
+_GENERATE = re.compile(
+    r"during generate phase[^\n]*\n(?:[^\n]*\n)*?[^\n]*?(\d+) passing, (\d+) failing, and \d+ invalid"
+)
+_ERRORS = re.compile(r"Found (\d+) distinct error")
 
 
 def _machine() -> str:
@@ -60,27 +63,27 @@ def main(argv: list[str] | None = None) -> int:
         proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         out = proc.stdout + proc.stderr
-        passing = failing = invalid = 0
-        for m in _STATS.finditer(out):
+        # examples of the generate phase (the shrink and explain phases replay failures)
+        passing = failing = 0
+        for m in _GENERATE.finditer(out):
             passing += int(m[1])
             failing += int(m[2])
-            invalid += int(m[3])
+        errors = sum(int(m[1]) for m in _ERRORS.finditer(out))
         failed_tests = len(re.findall(r"^FAILED ", out, flags=re.M))
         ok = proc.returncode == 0
         any_failed |= not ok
-        rows.append((f.name, passing + failing, failing, failed_tests, wall, ok))
+        rows.append((f.name, passing + failing, errors, failed_tests, wall, ok))
         sys.stdout.write(out if not ok else "")
         events = re.findall(r"^\s+\* (\d+\.?\d*%, .+)$", out, flags=re.M)
         if events:
             print(f"{f.name} events: " + "; ".join(events))
     print(f"\nfuzz run: {args.examples} examples per test; {_machine()}")
-    print("examples: passing + failing test cases over every fuzz test of the file (hypothesis)")
-    print(f"{'file':<28} {'examples':>9} {'failing':>8} {'failed tests':>13} {'wall':>9}")
-    for name, n, failing, failed_tests, wall, ok in rows:
-        print(
-            f"{name:<28} {n:>9} {failing:>8} {failed_tests:>13} {wall:>8.1f}s"
-            + ("" if ok else "  FAILED")
-        )
+    print("examples: test cases run in hypothesis' generate phase, summed over the file's tests;")
+    print("errors: distinct failures hypothesis found (each printed above with its reproducer)")
+    print(f"{'file':<28} {'examples':>9} {'errors':>7} {'failed tests':>13} {'wall':>9}")
+    for name, n, errors, failed_tests, wall, ok in rows:
+        flag = "" if ok else "  FAILED"
+        print(f"{name:<28} {n:>9} {errors:>7} {failed_tests:>13} {wall:>8.1f}s{flag}")
     return 1 if any_failed else 0
 
 

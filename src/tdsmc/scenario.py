@@ -672,8 +672,9 @@ class ScenarioError(ValueError):
     """An invalid scenario. ``problems`` holds one line per problem (without the source)."""
 
     def __init__(self, problems: list[str], source: str | None = None) -> None:
-        self.problems = list(problems)
-        self.source = source
+        # one line per problem, whatever a key, a value or a file name holds
+        self.problems = [_one_line(p) for p in problems]
+        self.source = _one_line(source) if source is not None else None
         prefix = f"{source}: " if source else ""
         super().__init__("\n".join(prefix + p for p in self.problems))
 
@@ -752,8 +753,15 @@ def _limit_nesting(data: Any) -> Any:
     return root
 
 
+def _one_line(text: str) -> str:
+    return str(text).replace("\r", "\\r").replace("\n", "\\n")
+
+
 def _dotted(loc: tuple[str | int, ...]) -> str:
-    return ".".join(str(p) for p in loc) if loc else "<scenario>"
+    """``time.duration_s``; a key that is not a plain name is quoted (``limits.'a b'``)."""
+    parts = [p if isinstance(p, str) and p.isidentifier() else (
+        str(p) if isinstance(p, int) else repr(p)) for p in loc]  # fmt: skip
+    return ".".join(parts) if loc else "<scenario>"
 
 
 def _unwrap(annotation: Any) -> tuple[Any, list[Any]]:
