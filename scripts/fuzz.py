@@ -16,6 +16,7 @@ import platform
 import re
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -58,9 +59,12 @@ def main(argv: list[str] | None = None) -> int:
     rows, any_failed = [], False
     for f in files:
         cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
-               "--hypothesis-show-statistics", str(f.relative_to(ROOT)), *extra]  # fmt: skip
+               "--rootdir", str(ROOT), "-c", str(ROOT / "pyproject.toml"),
+               "--hypothesis-show-statistics", str(f), *extra]  # fmt: skip
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+        # run from a scratch folder: MuJoCo writes MUJOCO_LOG.TXT into the working directory
+        with tempfile.TemporaryDirectory(prefix="tdsmc-fuzz-") as cwd:
+            proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         out = proc.stdout + proc.stderr
         # examples of the generate phase (the shrink and explain phases replay failures)

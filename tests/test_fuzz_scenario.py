@@ -1,7 +1,8 @@
 """Fuzz the scenario files: mutate ``scenarios/paper.toml`` and check every outcome is clean.
 
 A mutated file is a list of edits of the paper's data (set a field or a vector entry to a value of
-any type or size, scale it, delete or add keys, resize vectors) followed, sometimes, by an edit of
+any type or size, scale it, delete or add keys, resize vectors; or, for half the examples, small
+in-range changes of its numbers, which mostly pass and get simulated) followed, sometimes, by an edit of
 its bytes (another encoding, stray bytes, a duplicated or deleted line, a value nested hundreds
 of levels deep, a truncated or oversized file). The base is the paper's scenario shortened to
 0.2 s, so that the scenarios that pass run quickly.
@@ -64,6 +65,11 @@ def _get(node, path):
 
 
 LIST_PATHS = [p for p in PATHS if isinstance(_get(BASE, p), list)]
+NUMBER_PATHS = [
+    p
+    for p in PATHS
+    if isinstance(_get(BASE, p), (int, float)) and not isinstance(_get(BASE, p), bool)
+]
 
 leaf_values = st.one_of(
     st.integers(min_value=-(2**63), max_value=2**63 - 1),
@@ -93,6 +99,9 @@ op = st.one_of(
     ),  # fmt: skip
     st.tuples(st.just("resize"), st.sampled_from(LIST_PATHS), st.integers(0, 1200)),
 )
+
+# small in-range changes: most such scenarios pass and are simulated
+jitter = st.tuples(st.just("scale"), st.sampled_from(NUMBER_PATHS), st.floats(0.8, 1.25))
 
 text_op = st.one_of(
     st.just(("none", None)),
@@ -196,7 +205,7 @@ def _wrong_type(path, value) -> bool:
 
 @settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(
-    ops=st.lists(op, min_size=1, max_size=3),
+    ops=st.one_of(st.lists(op, min_size=1, max_size=3), st.lists(jitter, min_size=1, max_size=4)),
     edit=text_op,
     controller=st.sampled_from(sorted(REGISTRY)),
     plant=st.sampled_from(["closed-form", "closed-form", "closed-form", "mujoco"]),

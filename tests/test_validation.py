@@ -306,6 +306,10 @@ def test_overrides_change_the_identity():
     )
     t = PAPER.with_overrides(seed=4, name="seed4")
     assert t.name == "seed4" and "seed = 4" in t.description
+    # partial data is not the paper either; empty or paper-valued data is the paper
+    d = Scenario.from_dict({"time": {"sample_time_s": 0.002}})
+    assert d.name == "paper+overrides" and "sample_time_s = 0.002" in d.description
+    assert Scenario.from_dict({}) == PAPER and Scenario.from_dict({"seed": 0}) == PAPER
     # a custom scenario keeps its description and appends the changes
     c = PAPER.with_overrides(name="c", description="Mine.").replace("seed", 5)
     assert c.name == "c+overrides" and c.description == "Mine. Changed: seed = 5 (was 0)."

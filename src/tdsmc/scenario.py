@@ -400,11 +400,25 @@ class Scenario(_Model):
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str | None = None) -> Scenario:
-        """Validate a (TOML-shaped) mapping; raise :class:`ScenarioError` listing all problems."""
+        """Validate a (TOML-shaped) mapping; raise :class:`ScenarioError` listing all problems.
+
+        Partial data is not the paper: without ``name`` it is ``"paper+overrides"``, without
+        ``description`` the description lists what differs from the paper
+        (:func:`describe_changes`). ``from_dict({})`` is the paper.
+        """
         if isinstance(data, (Mapping, list, tuple)):
             data = _limit_nesting(data)
         try:
-            return cls.model_validate(data)
+            sc = cls.model_validate(data)
+            if isinstance(data, Mapping) and data and not {"name", "description"} <= set(data):
+                changed = bool(_changes(sc, Scenario()))
+                update = {}
+                if "name" not in data and changed:
+                    update["name"] = "paper+overrides"
+                if "description" not in data and changed:
+                    update["description"] = describe_changes(sc)
+                sc = sc.model_copy(update=update)
+            return sc
         except ValidationError as exc:
             raise ScenarioError.from_validation_error(exc, cls, source=source, data=data) from None
         except RecursionError:  # pragma: no cover - _limit_nesting prevents it
@@ -1003,14 +1017,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             ],
             source=source,
         )
-    given = set(data)
     if "name" not in data:
         # a partial file is not the paper: it is named after the file (ts.toml -> "ts")
         data["name"] = path.stem if path.stem and path.stem != "paper" else "paper+overrides"
-    sc = Scenario.from_dict(data, source=source)
-    if "description" not in given:
-        sc = sc.model_copy(update={"description": describe_changes(sc)})
-    return sc
+    return Scenario.from_dict(data, source=source)
 
 
 def _os_reason(exc: BaseException) -> str:
