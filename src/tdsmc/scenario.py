@@ -1111,6 +1111,14 @@ class Preflight:
 
 
 @functools.cache
+def _max_internals() -> int:
+    """The most internal signals any shipped controller records (for the memory estimate)."""
+    from .controllers import REGISTRY
+
+    return max(len(c().internals) for c in REGISTRY.values())
+
+
+@functools.cache
 def _controller_scenario_error() -> type[ScenarioError]:
     from .controllers import ControllerError
 
@@ -1135,12 +1143,11 @@ def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | N
     ``(n_steps, 3)`` arrays) and ``disturbance_table`` (closed-form plant only: 9 float64 per
     RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
     any shipped controller records, so that the estimate does not depend on the controller."""
-    from .controllers import REGISTRY
 
     n, n_steps = scenario.n_dof, scenario.n_steps
     sub = scenario.time.substeps if substeps is None else int(substeps)
     if n_internals is None:
-        n_internals = max(len(c().internals) for c in REGISTRY.values())
+        n_internals = _max_internals()
     parts = {
         "outputs": 8 * n_steps * n * (4 + max(n_internals, 1)),
         "reference": 8 * n_steps * (1 + 6 * 3),
@@ -1219,7 +1226,7 @@ def preflight(scenario: Any = "paper", controller: Any = None, plant: Any = "clo
     sub = sc.time.substeps if substeps is None else int(substeps)
     ref = None
     cap = MAX_RUN_BYTES if max_bytes is None else max_bytes
-    n_int = max(len(c().internals) for c in REGISTRY.values())
+    n_int = _max_internals()
     if ctrl is not None:
         n_int = max(n_int, len(ctrl.internals))
     valid_plants = [p for p in plants if isinstance(p, str) and p in PLANTS] or ["closed-form"]
