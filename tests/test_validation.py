@@ -378,3 +378,14 @@ def test_reproduce_checks_before_any_work(tmp_path):
         reproduce(PAPER.replace("initial.q_offset_rad", [1e300, 0, 0]), out, plants=("closed-form",),
                   progress=False, workers=1)  # fmt: skip
     assert not out.exists()
+
+
+def test_problems_are_one_line_whatever_the_key(tmp_path):
+    # found by tests/test_fuzz_scenario.py: a key holding a newline split a problem in two
+    path = _file(tmp_path, '"\\n" = 0\n[time]\n"a b" = 1\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert len(info.value.problems) == 2
+    assert len(str(info.value).splitlines()) == 2
+    assert all("\n" not in p for p in info.value.problems)
+    assert "time.'a b': unknown key 'a b'" in str(info.value)
