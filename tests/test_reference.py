@@ -149,8 +149,11 @@ def test_path_through_singularity_between_samples_names_the_time():
 
 
 def test_cached_and_shared(ref):
-    assert make_reference(Scenario()) is ref
-    assert make_reference(PAPER.replace("seed", 5)) is ref  # only time/path/robot matter
+    # Not `is ref`: another test may clear the cache after the module fixture was built.
+    first = make_reference(Scenario())
+    np.testing.assert_array_equal(first.q, ref.q)
+    assert make_reference(Scenario()) is first
+    assert make_reference(PAPER.replace("seed", 5)) is first  # only time/path/robot matter
 
 
 def test_make_reference_is_fast():
