@@ -1,18 +1,38 @@
-"""The ``tdsmc`` command line."""
+"""The ``tdsmc`` command line.
+
+Exit codes: 0 success; 1 a run that failed or diverged (its outputs are still written); 2 bad
+input or usage (every problem is printed as one ``error:`` block before any work; no traceback).
+"""
 
 from __future__ import annotations
 
+import functools
+import math
+import sys
 from enum import Enum
 from pathlib import Path
 
 import typer
 
+#: Exit codes (also in ``tdsmc --help`` and the README).
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+_EPILOG = """\b
+Exit codes:
+  0  success
+  1  a run failed or diverged (its outputs are still written)
+  2  bad input or usage (all problems printed, nothing run)
+
+Run 'tdsmc COMMAND --help' for a command's options."""
+
 app = typer.Typer(
     help="Time-delay nonsingular fast terminal sliding mode control for robot manipulators: "
     "simulate the paper's controllers, reproduce its experiment, export the robot.",
+    epilog=_EPILOG,
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain help: no '<bool>' metavars, paragraphs rewrapped to the terminal
 )
 
 
@@ -27,98 +47,288 @@ class PlantChoice(str, Enum):
     both = "both"
 
 
+def _version() -> str:
+    import importlib.metadata as md
+
+    try:
+        return md.version("tdsmc")
+    except md.PackageNotFoundError:  # running from a source tree
+        from . import __version__
+
+        return __version__
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"tdsmc {_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(
+        False,
+        "--version",
+        help="Print the version and exit.",
+        is_eager=True,
+        callback=_version_callback,
+    ),
+) -> None:
+    pass
+
+
 def _fail(msg: str) -> None:
-    typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(code=2)
+    _bad_input(str(msg).splitlines())
 
 
-@app.command()
+def _bad_input(problems: list[str]) -> None:
+    """Print every problem as one ``error:`` block and exit 2."""
+    lines = [ln for p in problems for ln in str(p).splitlines() if ln.strip()] or ["bad input"]
+    if len(lines) == 1:
+        typer.secho(f"error: {lines[0]}", fg=typer.colors.RED, err=True)
+    else:
+        typer.secho(f"error: {len(lines)} problems:", fg=typer.colors.RED, err=True)
+        for ln in lines:
+            typer.secho(f"  {ln}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(code=EXIT_BAD_INPUT)
+
+
+def _input_errors() -> tuple[type[BaseException], ...]:
+    """Our validation errors: a bad scenario, controller or output path, or an OS error on a
+    path. Anything else raised by a command is a bug and keeps its traceback."""
+    from .controllers import ControllerError
+    from .io import OutputPathError
+    from .scenario import ScenarioError
+
+    return (ScenarioError, ControllerError, OutputPathError, OSError)
+
+
+def _guard(fn):
+    """Run a command; our validation errors become a clean ``error:`` block and exit 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except _input_errors() as e:
+            msg = str(e)
+            if isinstance(e, OSError) and e.filename is not None and str(e.filename) not in msg:
+                msg = f"{e.filename}: {msg}"
+            _bad_input([msg])
+
+    return wrapper
+
+
+def _collect(problems: list[str], fn, *args):
+    """Call ``fn(*args)`` while validating the inputs: our validation errors (and
+    ``ValueError``/``TypeError`` raised by validation) are appended to ``problems``."""
+    try:
+        return fn(*args)
+    except (*_input_errors(), ValueError, TypeError) as e:
+        problems.extend(str(e).splitlines())
+        return None
+
+
+def _out_option(default=None, help_: str = "Output folder.", metavar: str = "DIR"):
+    return typer.Option(default, "--out", "-o", help=help_, metavar=metavar, show_default=True)
+
+
+def _say_written(out: Path, files: list[str]) -> None:
+    typer.echo(f"wrote {out}/: " + ", ".join(files))
+
+
+@app.command(short_help="One closed-loop simulation, written to a folder.")
+@_guard
 def simulate(
     controller: str = typer.Option(
-        "proposed", "--controller", "-c", help="proposed, ntsmc, nftsmc, gntsmc or ctc."
+        "proposed",
+        "--controller",
+        "-c",
+        metavar="NAME",
+        help="proposed, ntsmc, nftsmc, gntsmc or ctc.",
     ),
     scenario: str = typer.Option(
         "paper",
         "--scenario",
         "-s",
+        metavar="NAME|FILE",
         help="'paper' (or another bundled name) or a path to a TOML file.",
     ),
-    plant: Plant = typer.Option(Plant.closed_form, "--plant", help="Plant model."),
-    substeps: int = typer.Option(
-        None, "--substeps", help="RK4 substeps per sample (default: the scenario's)."
+    plant: Plant = typer.Option(
+        Plant.closed_form, "--plant", metavar="PLANT", help="closed-form or mujoco."
     ),
-    out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
+    substeps: int = typer.Option(
+        None,
+        "--substeps",
+        metavar="N",
+        help="RK4 substeps per sample (default: the scenario's time.substeps, 1 to 1000).",
+    ),
+    seed: int = typer.Option(
+        None, "--seed", metavar="N", help="Random seed (default: the scenario's seed)."
+    ),
+    duration: float = typer.Option(
+        None,
+        "--duration",
+        metavar="SECONDS",
+        help="Simulated time (default: the scenario's time.duration_s). An RMSE window that "
+        "ended at the scenario's end ends at the new one.",
+    ),
+    out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
+                           "replaced, one holding other files is refused)."),  # fmt: skip
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
 ) -> None:
-    """Run one closed-loop simulation; write result.npz, metrics.json, overview.png, scenario.toml
-    and run.json (versions, seed) to OUT."""
+    """Run one closed-loop simulation and write result.npz, metrics.json, overview.png,
+    scenario.toml (the scenario as run, overrides included), run.json (versions, seed) and
+    manifest.json to OUT.
+
+    Exits 1 if the run failed or diverged (its outputs are still written)."""
     from . import controllers as C
-    from .io import atomic_write_json, atomic_write_text, versions
-    from .report import overview_figure, save_figure
-    from .scenario import ScenarioError, load_scenario
+    from .io import RunDir, atomic_write_json, atomic_write_text, output_dir_problems, versions
+    from .report import _json_clean, _make_progress, overview_figure, save_figure
+    from .scenario import load_scenario
     from .sim import simulate as _simulate
 
-    try:
-        sc = load_scenario(scenario)
-        ctrl = C.resolve(controller)
-        if substeps is not None and substeps < 1:
-            raise ValueError(f"--substeps: got {substeps}; expected an integer >= 1")
-    except (ScenarioError, C.ControllerError, ValueError) as e:
-        _fail(str(e))
-    res = _simulate(sc, ctrl, plant=plant.value, substeps=substeps)
-    out.mkdir(parents=True, exist_ok=True)
-    res.save(out / "result.npz")
-    m = res.metrics()
-    atomic_write_json(out / "metrics.json", m)
-    atomic_write_text(out / "scenario.toml", sc.to_toml())
-    atomic_write_json(
-        out / "run.json",
-        {
-            "command": "simulate",
-            "controller": ctrl.name,
-            "controller_params": ctrl.table(),
-            "plant": plant.value,
-            "substeps": res.meta["substeps"],
-            "seed": sc.seed,
-            "versions": versions(),
-        },  # fmt: skip
-    )
-    save_figure(overview_figure(res), out / "overview.png")
+    problems: list[str] = []
+    sc = _collect(problems, load_scenario, scenario)
+    ctrl = _collect(problems, C.resolve, controller)
+    if sc is not None:
+        sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
+    problems += output_dir_problems(out, "--out")
+    if problems:
+        _bad_input(problems)
+    run_dir = RunDir(out, command="simulate", seed=sc.seed)
+    with _make_progress(not quiet) as prog:
+        task = prog.add_task(_simulating_text(f"{ctrl.name} on the {plant.value} plant"), total=1)
+        res = _simulate(sc, ctrl, plant=plant.value)
+        prog.advance(task)
+        prog.update(task, description="simulated")
+        wtask = prog.add_task("writing", total=1)
+        m = _json_clean(res.metrics())
+        with run_dir as rd:
+            res.save(rd.path / "result.npz")
+            atomic_write_json(rd.path / "metrics.json", m)
+            atomic_write_text(rd.path / "scenario.toml", sc.to_toml())
+            atomic_write_json(
+                rd.path / "run.json",
+                {
+                    "command": "simulate",
+                    "command_line": _command_line(),
+                    "controller": ctrl.name,
+                    "controller_params": ctrl.table(),
+                    "plant": plant.value,
+                    "substeps": res.meta["substeps"],
+                    "seed": sc.seed,
+                    "duration_s": sc.time.duration_s,
+                    "overrides": {"substeps": substeps, "seed": seed, "duration_s": duration},
+                    "status": res.status,
+                    "versions": versions(),
+                },  # fmt: skip
+            )
+            save_figure(overview_figure(res), rd.path / "overview.png")
+            files = sorted(p.name for p in rd.path.iterdir()) + ["manifest.json"]
+        prog.advance(wtask)
+        prog.update(wtask, description="written")
     color = typer.colors.GREEN if res.ok else typer.colors.RED
     typer.secho(f"{ctrl.name} on {sc.name} ({plant.value}): {res.message}", fg=color)
     w0, w1 = m["rmse_window_s"]
-    rm = ", ".join(f"{v:.3e}" for v in m["rmse"])
+    rm = ", ".join("n/a" if v is None else f"{v:.3e}" for v in m["rmse"])
     typer.echo(f"RMSE [rad] over {w0:g}-{w1:g} s: {rm}")
-    typer.echo(f"wrote {out}/result.npz, metrics.json, overview.png")
+    _say_written(run_dir.final, files)
     if not res.ok:
-        raise typer.Exit(code=1)
+        typer.secho(
+            f"the run did not complete ({res.status}): outputs written up to t = "
+            f"{res.t_stop:g} s; exit code {EXIT_RUN_FAILED}",
+            fg=typer.colors.RED,
+            err=True,
+        )
+        raise typer.Exit(code=EXIT_RUN_FAILED)
 
 
-@app.command()
+def _command_line() -> str:
+    import shlex
+
+    return shlex.join(sys.argv)
+
+
+def _simulating_text(what: str) -> str:
+    from .report import _kernels_cached
+
+    if _kernels_cached():
+        return f"simulating {what}"
+    return f"compiling kernels (first run, 10-30 s), then simulating {what}"
+
+
+def _apply_overrides(sc, substeps, seed, duration):
+    """The scenario with the command line's overrides, validated like the scenario's fields."""
+    ov: dict = {}
+    if substeps is not None:
+        ov["time.substeps"] = substeps
+    if seed is not None:
+        ov["seed"] = seed
+    if duration is not None:
+        ov["time.duration_s"] = duration
+        w0, w1 = sc.metrics.rmse_window_s
+        # a window that ran to the scenario's end follows the new end (an invalid duration is
+        # left to the scenario's own check, which names time.duration_s)
+        if w1 >= sc.time.duration_s and math.isfinite(duration) and duration > 0:
+            if duration <= w0:
+                raise ValueError(
+                    f"--duration: got {duration:g}; expected more than {w0:g} s, the start of "
+                    "the scenario's RMSE window (metrics.rmse_window_s)"
+                )
+            ov["metrics.rmse_window_s"] = [w0, duration]
+    return sc.with_overrides(ov) if ov else sc
+
+
+@app.command(short_help="The paper's section 4 as a self-contained HTML report.")
+@_guard
 def reproduce(
-    out: Path = typer.Option(Path("tdsmc-reproduce"), "--out", "-o", help="Output directory."),
-    plant: PlantChoice = typer.Option(PlantChoice.both, "--plant", help="Plant(s) to run."),
-    scenario: str = typer.Option("paper", "--scenario", "-s", help="Scenario name or TOML path."),
-    progress: bool = typer.Option(
-        True, "--progress/--no-progress", help="Progress display (only on a terminal)."
+    out: str = _out_option(
+        "tdsmc-reproduce",
+        "Output folder (created; a folder holding an earlier run is replaced, one holding "
+        "other files is refused).",
     ),
+    plant: PlantChoice = typer.Option(
+        PlantChoice.both, "--plant", metavar="PLANT", help="closed-form, mujoco or both."
+    ),
+    scenario: str = typer.Option(
+        "paper", "--scenario", "-s", metavar="NAME|FILE", help="Scenario name or TOML path."
+    ),
+    progress: bool = typer.Option(
+        True,
+        "--progress/--no-progress",
+        help="Progress: a bar on a terminal, one line per stage on stderr otherwise.",
+        show_default=False,
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
     workers: int = typer.Option(
-        None, "--workers", help="Processes rendering figures (default: one per CPU, at most 4)."
+        None,
+        "--workers",
+        metavar="N",
+        help="Processes rendering figures (default: one per CPU, at most 4).",
     ),
 ) -> None:
     """Run section 4 of the paper (and Remark 1) for NTSMC, NFTSMC, GNTSMC and the proposed
     controller and write a self-contained report to OUT: report.html (figures embedded),
-    figures/*.png and *.pdf, tables/*.csv, summary.json, scenario.toml and run.json."""
-    from .report import reproduce as _reproduce
-    from .scenario import ScenarioError, load_scenario
+    figures/*.png and *.pdf, tables/*.csv, summary.json, scenario.toml, run.json and
+    manifest.json.
 
-    try:
-        sc = load_scenario(scenario)
-        if workers is not None and workers < 1:
-            raise ValueError(f"--workers: got {workers}; expected an integer >= 1")
-    except (ScenarioError, ValueError) as e:
-        _fail(str(e))
+    Exits 1 if a run failed or diverged (the report is still written)."""
+    from .io import output_dir_problems
+    from .report import reproduce as _reproduce
+    from .scenario import load_scenario
+
+    problems: list[str] = []
+    sc = _collect(problems, load_scenario, scenario)
+    if workers is not None and workers < 1:
+        problems.append(f"--workers: got {workers}; expected an integer >= 1")
+    problems += output_dir_problems(out, "--out")
+    if problems:
+        _bad_input(problems)
     plants = ("closed-form", "mujoco") if plant == PlantChoice.both else (plant.value,)
-    summary = _reproduce(sc, out, plants=plants, progress=progress, workers=workers)
+    summary = _reproduce(
+        sc, out, plants=plants, progress=progress and not quiet, workers=workers
+    )
     w0, w1 = summary["rmse_window_s"]
     typer.echo(
         f"RMSE [rad] over {w0:g}-{w1:g} s ({summary['primary_plant']} plant; paper's Table 2):"
@@ -129,7 +339,7 @@ def reproduce(
         typer.echo(f"  {c:<9} {ours}   (paper {paper})")
     t = summary["timing_s"]
     typer.echo(
-        f"wrote {out / 'report.html'} in {summary['wall_time_s']:.1f} s "
+        f"wrote {Path(out).resolve() / 'report.html'} in {summary['wall_time_s']:.1f} s "
         f"(simulation {t['simulation_s']:.1f} s, figures {t['figures_s']:.1f} s)"
     )
     failed = [
@@ -139,12 +349,14 @@ def reproduce(
         typer.secho(
             "runs that did not complete: " + ", ".join(failed), fg=typer.colors.RED, err=True
         )
-        raise typer.Exit(code=1)
+        raise typer.Exit(code=EXIT_RUN_FAILED)
 
 
-@app.command()
+@app.command(short_help="Fixed-time settling-time bounds (Remark 1, proposed).")
+@_guard
 def bounds() -> None:
-    """Print the fixed-time settling-time bounds: Remark 1 (MT1-3) and the proposed T_s, T_r, T_c."""
+    """Print the fixed-time settling-time bounds: Remark 1 (MT1-3) and the proposed
+    controller's T_s, T_r, T_c."""
     from . import fixedtime
     from .controllers import ProposedParams
 
@@ -154,24 +366,32 @@ def bounds() -> None:
     typer.echo("proposed: " + ", ".join(f"{k} = {v:.4f} s" for k, v in b.items()))
 
 
-@app.command()
+@app.command(short_help="Write the FARA AT2 as URDF or MJCF.")
+@_guard
 def export(
-    fmt: str = typer.Argument(..., help="urdf or mjcf"),
-    out: Path = typer.Option(..., "--out", "-o", help="Output file."),
+    fmt: str = typer.Argument(..., metavar="FORMAT", help="urdf or mjcf"),
+    out: str = _out_option(..., "Output file (replaced atomically if it exists).", "FILE"),
 ) -> None:
     """Write the FARA AT2 as URDF or MJCF, generated from its parameters."""
+    from .io import check_output_file, output_file_problems
     from .robots import export as ex
 
+    problems = []
+    if fmt not in ("urdf", "mjcf"):
+        problems.append(f"FORMAT: got {fmt!r}; expected urdf or mjcf")
+    problems += output_file_problems(out, "--out")
+    if problems:
+        _bad_input(problems)
+    path = check_output_file(out, "--out")
     if fmt == "urdf":
-        ex.write_urdf(out)
-    elif fmt == "mjcf":
-        ex.write_mjcf(out)
+        ex.write_urdf(path)
     else:
-        _fail(f"format: got {fmt!r}; expected urdf or mjcf")
-    typer.echo(f"wrote {out}")
+        ex.write_mjcf(path)
+    typer.echo(f"wrote {path}")
 
 
-@app.command()
+@app.command(short_help="Validate a scenario file without running anything.")
+@_guard
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:
     """Validate a scenario file without running anything."""
     from .scenario import ScenarioError, load_scenario

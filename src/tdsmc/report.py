@@ -348,7 +348,7 @@ class _Ctx:
         return self.metrics[(plant or self.primary, ctrl)]
 
 
-def _simulate_all(scenario, controllers, plants, prog, task):
+def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     """All (plant, controller) runs: one ``tdsmc.sim.simulate_many`` batch per plant (threads;
     results identical to ``simulate``), or ``simulate`` one by one if it is missing."""
     from . import sim as _sim
@@ -356,7 +356,10 @@ def _simulate_all(scenario, controllers, plants, prog, task):
     many = getattr(_sim, "simulate_many", None)
     out = {}
     for p in plants:
-        prog.update(task, description=f"simulating on the {PLANT_LABELS[p]}")
+        what = f"simulating on the {PLANT_LABELS[p]}"
+        if cold:  # each plant's closed loop compiles on its first run
+            what = f"compiling kernels (first run, 10-30 s), then {what}"
+        prog.update(task, description=what)
         if many is not None:
             results = many(
                 [{"scenario": scenario, "controller": c, "plant": p} for c in controllers]
@@ -1644,7 +1647,68 @@ class _NullProgress:
         return False
 
 
+class _PlainProgress:
+    """Progress for a pipe or a log: one line per stage on stderr (``tdsmc: <stage> k/n``)."""
+
+    def __init__(self, stream=None) -> None:
+        self._stream = stream
+        self._tasks: dict[int, list] = {}  # id -> [description, total, completed]
+        self._last = None
+        self._t0 = time.perf_counter()
+
+    def add_task(self, description, total=None, **k):
+        tid = len(self._tasks)
+        self._tasks[tid] = [description, total, 0]
+        self._emit(tid)
+        return tid
+
+    def advance(self, task, advance=1):
+        self._tasks[task][2] += advance
+        self._emit(task)
+
+    def update(self, task, description=None, completed=None, advance=None, **k):
+        t = self._tasks[task]
+        if description is not None:
+            t[0] = description
+        if completed is not None:
+            t[2] = completed
+        if advance is not None:
+            t[2] += advance
+        self._emit(task)
+
+    def _emit(self, task):
+        desc, total, done = self._tasks[task]
+        count = f" {done:g}/{total:g}" if total is not None and total > 1 else ""
+        line = f"tdsmc: {desc}{count}"
+        if line == self._last:
+            return
+        self._last = line
+        stream = self._stream or sys.stderr
+        print(f"{line} [{time.perf_counter() - self._t0:.1f} s]", file=stream, flush=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def _kernels_cached() -> bool:
+    """Whether numba's cache for this source tree holds compiled kernels (a cold start compiles
+    them: 10-30 s, with no output of its own, so the progress says so)."""
+    import os
+
+    d = os.environ.get("NUMBA_CACHE_DIR")
+    if not d:
+        from ._jit import cache_dir
+
+        d = cache_dir()
+    return any(Path(d).rglob("*.nbi"))
+
+
 def _make_progress(enabled: bool):
+    """A rich progress bar on stderr when it is a terminal, one line per stage when it is not
+    (a pipe, a log file), nothing when not ``enabled``."""
     if not enabled:
         return _NullProgress()
     from rich.console import Console
@@ -1652,7 +1716,7 @@ def _make_progress(enabled: bool):
 
     console = Console(stderr=True)
     if not console.is_terminal:
-        return _NullProgress()
+        return _PlainProgress()
     return Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -1685,7 +1749,7 @@ def reproduce(
     Linux only, else 1). ``progress``: a rich progress display on stderr when it is a terminal.
     """
     from .controllers import PAPER_CONTROLLERS, resolve
-    from .io import versions
+    from .io import RunDir, versions
     from .scenario import Scenario, load_scenario
 
     t_start = time.perf_counter()
@@ -1699,9 +1763,8 @@ def reproduce(
             raise ValueError(f"plants: got {p!r}; expected a subset of {', '.join(PLANTS)}")
     if not plants:
         raise ValueError("plants: expected at least one plant")
-    out = Path(out_dir)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    (out / "tables").mkdir(parents=True, exist_ok=True)
+    run_dir = RunDir(out_dir, command="reproduce", seed=scenario.seed)  # checked before any work
+    final = run_dir.final
     ctx = _Ctx(scenario=scenario, plants=plants, controllers=tuple(PAPER_CONTROLLERS))
     ctx.primary = "closed-form" if "closed-form" in plants else plants[0]
     fig_names = [
@@ -1716,17 +1779,26 @@ def reproduce(
     if "closed-form" in plants and "mujoco" in plants:
         fig_names.append("figureA1_plants")
     pngs: dict[str, bytes] = {}
+    cold = not _kernels_cached()
 
-    with _make_progress(progress) as prog:
+    with _make_progress(progress) as prog, run_dir as rd:
+        out = rd.path  # the staging folder, swapped into place when the run is complete
+        (out / "figures").mkdir()
+        (out / "tables").mkdir()
         # ---------------------------------------------------------------- simulations
         t0 = time.perf_counter()
-        task = prog.add_task("simulating", total=len(plants) * len(ctx.controllers))
-        ctx.runs = _simulate_all(scenario, ctx.controllers, plants, prog, task)
+        task = prog.add_task(
+            "compiling kernels (first run, 10-30 s), then simulating" if cold else "simulating",
+            total=len(plants) * len(ctx.controllers),
+        )
+        ctx.runs = _simulate_all(scenario, ctx.controllers, plants, prog, task, cold=cold)
         ctx.metrics = {k: r.metrics() for k, r in ctx.runs.items()}
         ctx.timing["simulation_s"] = time.perf_counter() - t0
         # ---------------------------------------------------------------- analysis
         t0 = time.perf_counter()
+        atask = prog.add_task("analysing (Remark 1, bounds, metrics)", total=1)
         _analyse(ctx)
+        prog.advance(atask)
         ctx.timing["analysis_s"] = time.perf_counter() - t0
         # ---------------------------------------------------------------- figures
         t0 = time.perf_counter()
@@ -1741,46 +1813,56 @@ def reproduce(
         ctx.timing["figure_each_s"] = fig_each
         prog.update(ftask, description="figures done")
 
-    # -------------------------------------------------------------------- tables, text, files
-    t0 = time.perf_counter()
-    agreement = _agreement(ctx)
-    tables, html_parts = _tables_and_html(ctx, pngs, agreement)
-    for name, (header, rows) in tables.items():
-        atomic_write_text(out / "tables" / f"{name}.csv", _csv_text(header, rows))
-    atomic_write_text(out / "scenario.toml", scenario.to_toml())
-    summary = _summary(ctx, agreement)
-    ctx.timing["writing_s"] = time.perf_counter() - t0
-    wall = time.perf_counter() - t_start
-    ctx.timing["total_s"] = wall
-    summary["wall_time_s"] = wall
-    summary["timing_s"] = dict(ctx.timing)
-    run = {
-        "command": "reproduce",
-        "command_line": " ".join(shlex.quote(a) for a in sys.argv),
-        "entry_point": "tdsmc.report.reproduce",
-        "arguments": {
-            "out_dir": str(out),
+        # ---------------------------------------------------------------- tables, text, files
+        t0 = time.perf_counter()
+        wtask = prog.add_task("writing the report, tables and summary", total=1)
+        agreement = _agreement(ctx)
+        tables, html_parts = _tables_and_html(ctx, pngs, agreement)
+        for name, (header, rows) in tables.items():
+            atomic_write_text(out / "tables" / f"{name}.csv", _csv_text(header, rows))
+        atomic_write_text(out / "scenario.toml", scenario.to_toml())
+        summary = _json_clean(_summary(ctx, agreement))
+        summary["null_values"] = (
+            "null marks a value that does not exist: a metric of a run that failed or diverged "
+            "before its window (see status), or a time that was never reached (e.g. a joint "
+            "that never converged)"
+        )
+        ctx.timing["writing_s"] = time.perf_counter() - t0
+        wall = time.perf_counter() - t_start
+        ctx.timing["total_s"] = wall
+        summary["wall_time_s"] = wall
+        summary["timing_s"] = _json_clean(dict(ctx.timing))
+        run = {
+            "command": "reproduce",
+            "command_line": " ".join(shlex.quote(a) for a in sys.argv),
+            "entry_point": "tdsmc.report.reproduce",
+            "arguments": {
+                "out_dir": str(final),
+                "plants": list(plants),
+                "progress": progress,
+                "workers": workers,
+            },
+            "scenario": scenario.to_dict(),
+            "seed": scenario.seed,
+            "controllers": list(ctx.controllers),
+            "controller_params": {c: resolve(c).table() for c in ctx.controllers},
             "plants": list(plants),
-            "progress": progress,
-            "workers": workers,
-        },
-        "scenario": scenario.to_dict(),
-        "seed": scenario.seed,
-        "controllers": list(ctx.controllers),
-        "controller_params": {c: resolve(c).table() for c in ctx.controllers},
-        "plants": list(plants),
-        "substeps": scenario.time.substeps,
-        "versions": versions(),
-        "wall_time_s": wall,
-        "timing_s": dict(ctx.timing),
-        "run_wall_time_s": {f"{p}/{c}": r.wall_time_s for (p, c), r in ctx.runs.items()},
-        "started_at_unix": time.time() - wall,
-        "simulate_many": _uses_many(),
-    }
-    atomic_write_json(out / "run.json", _json_clean(run))
-    atomic_write_json(out / "summary.json", _json_clean(summary))
-    atomic_write_text(out / "report.html", _finish_html(ctx, html_parts, run))
-    return _json_clean(summary)
+            "substeps": scenario.time.substeps,
+            "versions": versions(),
+            "wall_time_s": wall,
+            "timing_s": dict(ctx.timing),
+            "run_wall_time_s": {f"{p}/{c}": r.wall_time_s for (p, c), r in ctx.runs.items()},
+            "started_at_unix": time.time() - wall,
+            "simulate_many": _uses_many(),
+        }
+        run = _json_clean(run)
+        atomic_write_json(out / "run.json", run)
+        atomic_write_json(out / "summary.json", summary)
+        atomic_write_text(out / "report.html", _finish_html(ctx, html_parts, run))
+        run_dir.extra = {"status": summary.get("status")}
+        prog.advance(wtask)
+        prog.update(wtask, description=f"written to {final}")
+    return summary
 
 
 #: figure name -> (builder, relative rendering cost, for scheduling)
