@@ -348,6 +348,13 @@ class _Ctx:
         return self.metrics[(plant or self.primary, ctrl)]
 
 
+def _simulating_text(plant: str, cold: bool) -> str:
+    what = f"simulating on the {PLANT_LABELS[plant]}"
+    if cold:  # each plant's closed loop compiles on its first run
+        what = f"compiling kernels (first run, 10-30 s), then {what}"
+    return what
+
+
 def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     """All (plant, controller) runs: one ``tdsmc.sim.simulate_many`` batch per plant (threads;
     results identical to ``simulate``), or ``simulate`` one by one if it is missing."""
@@ -356,10 +363,7 @@ def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     many = getattr(_sim, "simulate_many", None)
     out = {}
     for p in plants:
-        what = f"simulating on the {PLANT_LABELS[p]}"
-        if cold:  # each plant's closed loop compiles on its first run
-            what = f"compiling kernels (first run, 10-30 s), then {what}"
-        prog.update(task, description=what)
+        prog.update(task, description=_simulating_text(p, cold))
         if many is not None:
             results = many(
                 [{"scenario": scenario, "controller": c, "plant": p} for c in controllers]
@@ -1788,8 +1792,7 @@ def reproduce(
         # ---------------------------------------------------------------- simulations
         t0 = time.perf_counter()
         task = prog.add_task(
-            "compiling kernels (first run, 10-30 s), then simulating" if cold else "simulating",
-            total=len(plants) * len(ctx.controllers),
+            _simulating_text(plants[0], cold), total=len(plants) * len(ctx.controllers)
         )
         ctx.runs = _simulate_all(scenario, ctx.controllers, plants, prog, task, cold=cold)
         ctx.metrics = {k: r.metrics() for k, r in ctx.runs.items()}
@@ -1807,8 +1810,7 @@ def reproduce(
         for name, png, secs in _render_figures(ctx, fig_names, out, workers):
             pngs[name] = png
             fig_each[name] = secs
-            prog.update(ftask, description=f"figures ({name} done)")
-            prog.advance(ftask)
+            prog.update(ftask, description=f"figures ({name} done)", advance=1)
         ctx.timing["figures_s"] = time.perf_counter() - t0
         ctx.timing["figure_each_s"] = fig_each
         prog.update(ftask, description="figures done")
