@@ -3,7 +3,7 @@
 Each law is checked by what it is built to do: with the exact model (M0 = M, h0 = the true
 bias) the torque makes the sliding variable obey its designed reaching dynamics. The expected
 values are the paper's formulas written out here, independent of ``tdsmc.controllers.common``.
-Readings: ambiguities.md items 10-14.
+Readings: docs/ambiguities.md items 10-14.
 """
 
 from __future__ import annotations

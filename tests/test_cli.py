@@ -348,3 +348,47 @@ def test_export_out_checked(tmp_path, out, expected):
     assert expected in r.output and "Traceback" not in r.output
     r = runner.invoke(app, ["export", "xml", "-o", target])
     assert r.exit_code == 2 and "FORMAT: got 'xml'" in r.output and expected in r.output
+
+
+# ------------------------------------------------------------------------------ progress
+
+
+def test_progress_when_piped_says_what_is_happening(tmp_path, monkeypatch):
+    import tdsmc.report
+
+    sc = str(_short(tmp_path))
+    monkeypatch.setattr(tdsmc.report, "_kernels_cached", lambda: False)  # a cold start
+    r = runner.invoke(app, ["simulate", "-c", "ctc", "-s", sc, "-o", str(tmp_path / "a")])
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("tdsmc: ")]
+    assert "compiling kernels" in lines[0] and "simulating ctc" in lines[0]
+    assert any("writing" in ln for ln in lines) and any("written" in ln for ln in lines)
+    r = runner.invoke(
+        app,
+        [
+            "reproduce",
+            "-s",
+            sc,
+            "--plant",
+            "closed-form",
+            "--workers",
+            "1",
+            "-o",
+            str(tmp_path / "b"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("tdsmc: ")]
+    assert "compiling kernels" in lines[0] and "0/4" in lines[0]
+    assert any("4/4" in ln for ln in lines)  # simulating k/n
+    assert any(ln.startswith("tdsmc: figures") and "7/7" in ln for ln in lines)  # figures k/n
+    assert any("writing the report" in ln for ln in lines)
+    assert len(lines) == len(set(lines)), "each stage line once"
+
+
+def test_quiet_means_no_progress(tmp_path):
+    sc = str(_short(tmp_path))
+    r = runner.invoke(app, ["simulate", "-q", "-c", "ctc", "-s", sc, "-o", str(tmp_path / "a")])
+    assert r.exit_code == 0, r.output
+    assert "tdsmc: " not in r.stderr
+    assert "wrote" in r.stdout

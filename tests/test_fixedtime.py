@@ -398,7 +398,7 @@ def test_t_s_bounds_every_joint(joints, l5, l6, a2, r2):
 
 
 # --------------------------------------------------------------------------------------------
-# Lemma 3 (eq. 4): which inequality holds for which theta (ambiguities.md item 7)
+# Lemma 3 (eq. 4): which inequality holds for which theta (docs/ambiguities.md item 7)
 # --------------------------------------------------------------------------------------------
 
 nonneg_vec = st.lists(st.floats(0.0, 1e3), min_size=1, max_size=8)

@@ -2,7 +2,7 @@
 
 Every expected value here is computed from the paper's formulas written out again in this file
 (``*_ref`` helpers below), not from ``tdsmc.controllers.common``, so a wrong sign or exponent in
-the compiled kernels shows up as a mismatch. Readings: ``/work/shared/spec/ambiguities.md``
+the compiled kernels shows up as a mismatch. Readings: ``docs/ambiguities.md``
 (items 1, 2, 5, 6, 9).
 """
 

@@ -83,7 +83,7 @@ def test_joint_derivatives_match_finite_differences(ref):
 
 
 def test_initial_joint_reference_and_state(ref):
-    # fara_at2.md: q_d(0) = [0, 0.065827, -0.033817] rad
+    # docs/model.md: q_d(0) = [0, 0.065827, -0.033817] rad
     np.testing.assert_allclose(ref.q[0], [0.0, 0.065827, -0.033817], rtol=0, atol=1e-6)
     q0, qd0 = initial_state(PAPER, ref)
     np.testing.assert_allclose(q0, ref.q[0] + [0.15, -0.08, 0.10], rtol=0, atol=1e-15)
@@ -91,7 +91,7 @@ def test_initial_joint_reference_and_state(ref):
 
 
 def test_joint_ranges_along_the_path(ref):
-    # fara_at2.md: q1 in [-0.24, 0.24], q2 in [-0.02, 0.17], q3 in [-0.71, 0.01] rad (rounded)
+    # docs/model.md: q1 in [-0.24, 0.24], q2 in [-0.02, 0.17], q3 in [-0.71, 0.01] rad (rounded)
     margin = 0.01
     lo = np.array([-0.24, -0.02, -0.71]) - margin
     hi = np.array([0.24, 0.17, 0.01]) + margin

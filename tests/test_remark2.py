@@ -15,7 +15,7 @@ def test_tde_condition_along_path():
         np.linalg.norm(np.eye(3) - np.linalg.solve(robot.mass_matrix(q), Jbar), 2)
         for q in ref.q[::20]
     ]
-    # fara_at2.md: "about 0.91 at most"
+    # docs/model.md: "about 0.91 at most"
     assert max(norms) < 1.0
     assert abs(max(norms) - 0.91) < 0.01
     # and it fails for a J_bar that is too large (so the check can fail)

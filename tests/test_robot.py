@@ -1,4 +1,4 @@
-"""Closed-form FARA AT2 (``tdsmc.robots.fara_at2``) against the spec and against itself.
+"""Closed-form FARA AT2 (``tdsmc.robots.fara_at2``) against docs/model.md and against itself.
 
 Reference values, structural properties of the dynamics (Christoffel skew-symmetry, SPD
 inertia), analytic derivatives against finite differences, energy conservation of the RK4
@@ -44,7 +44,7 @@ def test_is_robot_model():
 
 # ------------------------------------------------------------------------ reference values
 
-# fara_at2.md, "Reference values of this model" (printed to 10 decimals: rounding <= 5e-11).
+# docs/model.md, "Reference values of the model" (printed to 10 decimals: rounding <= 5e-11).
 REFERENCE = [
     (
         [0.2, -0.1, -0.5],
@@ -192,7 +192,7 @@ def dh(theta, d, a, alpha):
 
 
 def test_fk_matches_dh_table():
-    """fara_at2.md's standard DH table gives the same tool point as the closed-form FK."""
+    """docs/model.md's standard DH table gives the same tool point as the closed-form FK."""
     for q, _ in random_states(200, seed=8):
         T = (
             dh(q[0], 0.0, P.a1, np.pi / 2)
@@ -245,7 +245,7 @@ def test_ik_along_paper_path():
     # continuous: the joints move < 0.3 rad/s along this path, so < 1e-3 rad per 1 ms sample;
     # a branch flip or a 2 pi wrap would jump by > 0.1 rad
     assert np.abs(np.diff(Q, axis=0)).max() < 1e-3
-    # fara_at2.md's ranges are printed to 2 decimals; allow half a unit of the last digit
+    # docs/model.md's ranges are printed to 2 decimals; allow half a unit of the last digit
     # (the exact extrema are q2 = -0.0242 and q3 = -0.7129, which round to the printed -0.02
     # and -0.71)
     half = 0.005

@@ -1,4 +1,4 @@
-"""Scenario schema: defaults = the paper (section 4 / fara_at2.md), TOML I/O, error messages."""
+"""Scenario schema: defaults = the paper (section 4 / docs/model.md), TOML I/O, error messages."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def test_top_level_and_robot_defaults():
     assert PAPER.seed == 0
     assert "section 4" in PAPER.description.lower()
     assert PAPER.robot.model == "fara_at2"
-    assert PAPER.robot.elbow == -1  # fara_at2.md: branch continuous with q_d(0)
+    assert PAPER.robot.elbow == -1  # docs/model.md: branch continuous with q_d(0)
     assert PAPER.n_dof == 3
     robot = PAPER.robot_model()
     assert type(robot).__name__ == "FaraAT2" and robot.elbow == -1
@@ -118,7 +118,7 @@ def test_uncertainty_limits_initial_metrics_divergence_defaults():
     assert PAPER.tau_max_array().tolist() == [35.0, 55.0, 30.0]
     assert PAPER.tau_min_array().tolist() == [-35.0, -55.0, -30.0]
     assert PAPER.tau_max_array().dtype == np.float64
-    # fara_at2.md: q(0) = q_d(0) + [0.15, -0.08, 0.10], qd(0) = 0
+    # docs/model.md: q(0) = q_d(0) + [0.15, -0.08, 0.10], qd(0) = 0
     assert PAPER.initial.q_offset_rad == (0.15, -0.08, 0.10)
     assert PAPER.initial.qd_rad_s == (0.0, 0.0, 0.0)
     # RMSE "from 2 to 20 s"

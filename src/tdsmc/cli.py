@@ -203,7 +203,13 @@ def simulate(
         prog.advance(task)
         prog.update(task, description="simulated")
         wtask = prog.add_task("writing", total=1)
-        m = _json_clean(res.metrics())
+        m = _json_clean(res.metrics())  # NaN (a value that does not exist) -> null
+        if "null_values" not in m and _has_none(m):
+            m["null_values"] = (
+                "null marks a value that does not exist: a metric whose window the run did not "
+                "reach (see status, t_stop), or a time never reached (a joint that never "
+                "converged)"
+            )
         with run_dir as rd:
             res.save(rd.path / "result.npz")
             atomic_write_json(rd.path / "metrics.json", m)
@@ -242,6 +248,14 @@ def simulate(
             err=True,
         )
         raise typer.Exit(code=EXIT_RUN_FAILED)
+
+
+def _has_none(obj) -> bool:
+    if isinstance(obj, dict):
+        return any(_has_none(v) for v in obj.values())
+    if isinstance(obj, list):
+        return any(_has_none(v) for v in obj)
+    return obj is None
 
 
 def _command_line() -> str:

@@ -12,7 +12,7 @@ Systems (section 2.2 and 3.1 of the paper)
 ``|y|^e`` in eqs. (1), (2), (5); with ``|y|^e`` the right-hand side is negative for ``y < 0`` too,
 so ``y`` would run away to ``-inf``: only the signed power makes the origin stable from both
 sides, and it is what the proofs use (they treat ``|y|`` and are symmetric in the sign of y).
-Eq. (5) prints ``n1 = l1^sign(y|-1)``; we read ``sign(|y|-1)`` (ambiguities.md item 7), which is
+Eq. (5) prints ``n1 = l1^sign(y|-1)``; we read ``sign(|y|-1)`` (docs/ambiguities.md item 7), which is
 what the proof's case split (``n1 = l1`` for ``|y| > 1``, ``1/l1`` for ``|y| <= 1``) uses.
 
 At ``|y| = 1`` the exponent rule gives exponent ``1`` (``sign(0) = 0``) but every power of ``1``
@@ -56,7 +56,7 @@ Settling-time bounds
 All three scalar bounds are verified upper bounds (derivation below, property-tested against
 the exact settling time from ``|y0| = inf``, which is the supremum over initial states).
 
-Derivation check of Lemma 3 and of eq. (44) (ambiguities.md item 7)
+Derivation check of Lemma 3 and of eq. (44) (docs/ambiguities.md item 7)
 -------------------------------------------------------------------
 Lemma 3 prints two inequalities for ``y_i >= 0`` without saying which holds for which
 ``theta``. Derivation:
@@ -493,7 +493,7 @@ class MT2(_FixedTimeScalar):
 class MT3(_FixedTimeScalar):
     """Theorem 1, eq. (5): ``y' = -P(y)^-1 (m1 [y]^n1 + m2 [y]^n2)``,
     ``P(y) = a + (1-a)/(1 + r|y|^h)``, ``n1 = l1^sign(|y|-1)`` (the paper prints
-    ``sign(y|-1)``, ambiguities.md item 7), ``n2 = l2^sign(1-|y|)``.
+    ``sign(y|-1)``, docs/ambiguities.md item 7), ``n2 = l2^sign(1-|y|)``.
 
     Conditions ``m1, m2 > 0``, ``l1 > 1``, ``0.5 < l2 < 1``, ``0 < a < 1``, ``r > 0``, ``h`` an
     even positive integer. Bound: :func:`theorem1_bound`, eq. (6).
@@ -563,7 +563,7 @@ def t_s_bound(m5, m6, l5: float, l6: float, a2: float, r2: float) -> float:
              + min{ ln(1+m5i/m6i) / ((1-l6) m5i),         l5 ln(1+m6i/m5i) / ((l5-1) m6i) }
 
     with ``a_bar2 = a2 + (1-a2)/(1+r2)`` in both terms of the first min (the paper prints
-    ``a_bar`` in the second, ambiguities.md item 7). This is eq. (6) per joint applied to the
+    ``a_bar`` in the second, docs/ambiguities.md item 7). This is eq. (6) per joint applied to the
     surface dynamics eq. (49). ``m5``, ``m6``: scalars or per-joint arrays (broadcast).
     """
     m5 = _positive_array("m5", m5)
@@ -612,7 +612,7 @@ def t_r_bound(m7_min, m8_min, l7: float, l8: float, jbar_max, n: int) -> float:
         T_r = 1/(m7_bar (omega7-1)) + 1/(m8_bar (1-omega8))
 
     The paper writes ``lambda_max(J)``; the model-free design knows only ``J_bar``, and eq. (53)
-    has ``J_bar^-1``, so ``jbar_max = lambda_max(J_bar)`` (ambiguities.md item 8; it gives the
+    has ``J_bar^-1``, so ``jbar_max = lambda_max(J_bar)`` (docs/ambiguities.md item 8; it gives the
     paper's 1.28 s). ``jbar_max`` may be the diagonal of ``J_bar`` (its maximum is taken).
     Conditions ``l7 > 1``, ``0.5 < l8 < 1``.
     """

@@ -1,7 +1,7 @@
 """Validated description of one simulation experiment (the paper's section 4 by default).
 
 A :class:`Scenario` is an immutable pydantic model whose defaults *are* the paper's scenario
-(``Scenario() == load_scenario("paper")``): the FARA AT2 of ``shared/spec/fara_at2.md`` tracking
+(``Scenario() == load_scenario("paper")``): the FARA AT2 of ``docs/model.md`` tracking
 the Cartesian path of section 4 for 20 s at a 1 ms sampling time, with the paper's friction,
 disturbance, 15 % nominal-model error for the model-based baselines and torque limits.
 
@@ -335,7 +335,7 @@ class DivergenceSection(_Model):
 
 
 _PAPER_DESCRIPTION = (
-    "Section 4 of the paper: 3-DOF SAMSUNG FARA AT2 (fara_at2.md) tracking "
+    "Section 4 of the paper: 3-DOF SAMSUNG FARA AT2 (docs/model.md) tracking "
     "X = 0.43 + 0.02 sin t, Y = 0.1 sin t, Z = 0.26 + 0.1 cos 0.5t for 20 s at 1 ms, "
     "with viscous + Coulomb friction, sinusoidal disturbance, 0.85-scaled nominal model "
     "for the baselines and torque limits +-[35, 55, 30] N.m."

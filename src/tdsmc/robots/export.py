@@ -59,7 +59,7 @@ def _params(params: FaraAT2Params | None) -> FaraAT2Params:
 
 
 def to_urdf(params: FaraAT2Params | None = None) -> str:
-    """URDF of the FARA AT2 with the given parameters (defaults: ``fara_at2.md``).
+    """URDF of the FARA AT2 with the given parameters (defaults: ``docs/model.md``).
 
     Joints are ``revolute`` (not ``continuous``, which Pinocchio maps to a 2-coordinate unit
     circle joint); their ``<limit>`` is a placeholder required by the URDF schema, far outside

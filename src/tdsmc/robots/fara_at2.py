@@ -1,7 +1,7 @@
 """The 3-DOF SAMSUNG FARA AT2 of the paper (section 4) in closed form.
 
-This is the project's definition of "the FARA AT2": the model rebuilt in
-``shared/spec/fara_at2.md`` from the authors' published joint-angle and joint-torque data (the
+This is the project's definition of "the FARA AT2": the model rebuilt
+(``docs/model.md``) from the authors' published joint-angle and joint-torque data (the
 original parameters are not public). Kinematics in the arm's vertical plane, with reach ``r``
 from the joint-1 axis, height ``z`` from the shoulder axis and ``q23 = q2 + q3``::
 
@@ -44,7 +44,7 @@ PARAM_NAMES = (
 
 @dataclass(frozen=True)
 class FaraAT2Params:
-    """Geometric and inertial parameters of the FARA AT2 (``fara_at2.md``), SI units.
+    """Geometric and inertial parameters of the FARA AT2 (``docs/model.md``), SI units.
 
     ``I2_arm`` is link 2's principal moment about its arm direction ``(-sin q2, cos q2)``,
     ``I2_third`` about ``(cos q2, sin q2)``; ``I3_arm`` is link 3's moment about
