@@ -19,6 +19,7 @@ from .controllers import (
     ProposedParams,
 )
 from .result import Result
+from .robots.loader import load_robot
 from .scenario import Scenario, ScenarioError, load_scenario
 from .sim import simulate, simulate_many
 
@@ -31,6 +32,7 @@ __all__ = [
     "Result",
     "Scenario",
     "ScenarioError",
+    "load_robot",
     "load_scenario",
     "simulate",
     "simulate_many",

@@ -45,3 +45,40 @@ class RobotModel(Protocol):
 
     def ik(self, x: np.ndarray) -> np.ndarray:
         """Joint angles placing the tool point at ``x`` (the branch documented by the model)."""
+
+
+@runtime_checkable
+class Arm(Protocol):
+    """What :func:`tdsmc.load_robot` returns for every robot (:class:`tdsmc.robots.loader.Robot`).
+
+    Joint-space arrays have length ``n_dof``, in the order of ``joint_names``; limits are
+    float64 arrays (``position_lower <= q <= position_upper``, ``|qd| <= velocity_limit``,
+    ``|tau| <= effort_limit``; rad, rad/s, N·m for revolute joints, m, m/s, N for prismatic).
+    """
+
+    name: str
+    n_dof: int
+    joint_names: tuple[str, ...]
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q), shape (n, n), symmetric positive definite."""
+
+    def bias(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """C(q, qd) qd + G(q)."""
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G(q)."""
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q))."""
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Position of the end-effector frame in the base frame, shape (3,)."""
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric Jacobian of the end-effector frame origin, shape (6, n): rows 0-2 linear,
+        rows 3-5 angular velocity, in base-frame axes."""
