@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 
 #: ``jtype`` codes.
 REVOLUTE = 0
@@ -306,14 +306,13 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit
+@njit_inline
 def _joint_transforms(rb, q, work):
     """Fill each body's joint transform (rotation child->parent, translation) into ``work``."""
     parent, jtype, axis, rot, trans = rb[0], rb[1], rb[2], rb[3], rb[4]
     n = parent.shape[0]
     for i in range(n):
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        w = work[i]
         if jtype[i] == REVOLUTE:
             s = math.sin(q[i])
             c = math.cos(q[i])
@@ -332,73 +331,75 @@ def _joint_transforms(rb, q, work):
                 p0 = rot[i, a, 0]
                 p1 = rot[i, a, 1]
                 p2 = rot[i, a, 2]
-                w[_T + 3 * a] = p0 * r00 + p1 * r10 + p2 * r20
-                w[_T + 3 * a + 1] = p0 * r01 + p1 * r11 + p2 * r21
-                w[_T + 3 * a + 2] = p0 * r02 + p1 * r12 + p2 * r22
-                w[_P + a] = trans[i, a]
+                work[i, _T + 3 * a] = p0 * r00 + p1 * r10 + p2 * r20
+                work[i, _T + 3 * a + 1] = p0 * r01 + p1 * r11 + p2 * r21
+                work[i, _T + 3 * a + 2] = p0 * r02 + p1 * r12 + p2 * r22
+                work[i, _P + a] = trans[i, a]
         else:
             d = q[i]
             for a in range(3):
-                w[_T + 3 * a] = rot[i, a, 0]
-                w[_T + 3 * a + 1] = rot[i, a, 1]
-                w[_T + 3 * a + 2] = rot[i, a, 2]
-                w[_P + a] = trans[i, a] + d * (
+                work[i, _T + 3 * a] = rot[i, a, 0]
+                work[i, _T + 3 * a + 1] = rot[i, a, 1]
+                work[i, _T + 3 * a + 2] = rot[i, a, 2]
+                work[i, _P + a] = trans[i, a] + d * (
                     rot[i, a, 0] * ax + rot[i, a, 1] * ay + rot[i, a, 2] * az
                 )
 
 
-@njit
-def _motion_to_child(w, src, k, dst, j):
-    """``dst[j:j+6] = X src[k:k+6]``: a motion vector from the parent's frame to the child's.
-
-    ``w`` is the child's work row (transform ``T``, ``p``): ``w_c = T^T w_p``,
+@njit_inline
+def _motion_to_child(work, i, s, k, j):
+    """``work[i, j:j+6] = X_i work[s, k:k+6]``: a motion vector from the parent's frame to the
+    child's (``X_i`` from row ``i``'s transform ``T``, ``p``): ``w_c = T^T w_p``,
     ``v_c = T^T (v_p + w_p x p)``.
     """
-    wx, wy, wz = src[k], src[k + 1], src[k + 2]
-    cx, cy, cz = _cross(wx, wy, wz, w[_P], w[_P + 1], w[_P + 2])
-    vx, vy, vz = src[k + 3] + cx, src[k + 4] + cy, src[k + 5] + cz
+    wx, wy, wz = work[s, k], work[s, k + 1], work[s, k + 2]
+    cx, cy, cz = _cross(wx, wy, wz, work[i, _P], work[i, _P + 1], work[i, _P + 2])
+    vx, vy, vz = work[s, k + 3] + cx, work[s, k + 4] + cy, work[s, k + 5] + cz
     for a in range(3):
-        dst[j + a] = w[_T + a] * wx + w[_T + 3 + a] * wy + w[_T + 6 + a] * wz
-        dst[j + 3 + a] = w[_T + a] * vx + w[_T + 3 + a] * vy + w[_T + 6 + a] * vz
+        work[i, j + a] = work[i, _T + a] * wx + work[i, _T + 3 + a] * wy + work[i, _T + 6 + a] * wz
+        work[i, j + 3 + a] = (
+            work[i, _T + a] * vx + work[i, _T + 3 + a] * vy + work[i, _T + 6 + a] * vz
+        )
 
 
-@njit
-def _force_to_parent_add(w, src, k, dst, j):
-    """``dst[j:j+6] += X^T src[k:k+6]``: a force from the child's frame to the parent's.
-
-    ``f_p = T f_c``, ``n_p = T n_c + p x f_p``.
+@njit_inline
+def _force_to_parent_add(work, i, k, d, j):
+    """``work[d, j:j+6] += X_i^T work[i, k:k+6]``: a force from child ``i``'s frame to its
+    parent's: ``f_p = T f_c``, ``n_p = T n_c + p x f_p``.
     """
-    nx, ny, nz = src[k], src[k + 1], src[k + 2]
-    fx, fy, fz = src[k + 3], src[k + 4], src[k + 5]
-    t0, t1, t2, t3, t4, t5, t6, t7, t8 = (w[_T], w[_T + 1], w[_T + 2], w[_T + 3], w[_T + 4],
-                                          w[_T + 5], w[_T + 6], w[_T + 7], w[_T + 8])  # fmt: skip
+    nx, ny, nz = work[i, k], work[i, k + 1], work[i, k + 2]
+    fx, fy, fz = work[i, k + 3], work[i, k + 4], work[i, k + 5]
+    t0, t1, t2 = work[i, _T], work[i, _T + 1], work[i, _T + 2]
+    t3, t4, t5 = work[i, _T + 3], work[i, _T + 4], work[i, _T + 5]
+    t6, t7, t8 = work[i, _T + 6], work[i, _T + 7], work[i, _T + 8]
     px = t0 * fx + t1 * fy + t2 * fz
     py = t3 * fx + t4 * fy + t5 * fz
     pz = t6 * fx + t7 * fy + t8 * fz
-    cx, cy, cz = _cross(w[_P], w[_P + 1], w[_P + 2], px, py, pz)
-    dst[j] += t0 * nx + t1 * ny + t2 * nz + cx
-    dst[j + 1] += t3 * nx + t4 * ny + t5 * nz + cy
-    dst[j + 2] += t6 * nx + t7 * ny + t8 * nz + cz
-    dst[j + 3] += px
-    dst[j + 4] += py
-    dst[j + 5] += pz
+    cx, cy, cz = _cross(work[i, _P], work[i, _P + 1], work[i, _P + 2], px, py, pz)
+    work[d, j] += t0 * nx + t1 * ny + t2 * nz + cx
+    work[d, j + 1] += t3 * nx + t4 * ny + t5 * nz + cy
+    work[d, j + 2] += t6 * nx + t7 * ny + t8 * nz + cz
+    work[d, j + 3] += px
+    work[d, j + 4] += py
+    work[d, j + 5] += pz
 
 
-@njit
-def _rigid_times(m, hx, hy, hz, I, wx, wy, wz, vx, vy, vz):
-    """Spatial rigid inertia (m, h, I about the origin) times the motion (w, v) -> force (n, f).
+@njit_inline
+def _rigid_times(m, hx, hy, hz, I, i, wx, wy, wz, vx, vy, vz):
+    """Spatial rigid inertia (m, h, ``I[i]`` about the origin) times the motion (w, v) -> force
+    (n, f).
 
     ``n = I w + h x v``, ``f = m v - h x w``.
     """
     a, b, c = _cross(hx, hy, hz, vx, vy, vz)
     d, e, f = _cross(hx, hy, hz, wx, wy, wz)
-    nx = I[0, 0] * wx + I[0, 1] * wy + I[0, 2] * wz + a
-    ny = I[1, 0] * wx + I[1, 1] * wy + I[1, 2] * wz + b
-    nz = I[2, 0] * wx + I[2, 1] * wy + I[2, 2] * wz + c
+    nx = I[i, 0, 0] * wx + I[i, 0, 1] * wy + I[i, 0, 2] * wz + a
+    ny = I[i, 1, 0] * wx + I[i, 1, 1] * wy + I[i, 1, 2] * wz + b
+    nz = I[i, 2, 0] * wx + I[i, 2, 1] * wy + I[i, 2, 2] * wz + c
     return nx, ny, nz, m * vx - d, m * vy - e, m * vz - f
 
 
-@njit
+@njit_inline
 def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
     """Recursive Newton-Euler: ``tau_out = M qdd + C qd + G`` with qd / qdd taken as zero
     unless ``use_qd`` / ``use_qdd``."""
@@ -407,76 +408,75 @@ def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
     n = parent.shape[0]
     _joint_transforms(rb, q, work)
     for i in range(n):
-        w = work[i]
         p = parent[i]
         if p < 0:
             for a in range(3):
-                w[_V + a] = 0.0
-                w[_V + 3 + a] = 0.0
-                w[_C + a] = 0.0
+                work[i, _V + a] = 0.0
+                work[i, _V + 3 + a] = 0.0
+                work[i, _C + a] = 0.0
             # base acceleration -g (gravity as a fictitious upward acceleration), in child frame
             gx, gy, gz = -grav[0], -grav[1], -grav[2]
             for a in range(3):
-                w[_C + 3 + a] = w[_T + a] * gx + w[_T + 3 + a] * gy + w[_T + 6 + a] * gz
+                work[i, _C + 3 + a] = (
+                    work[i, _T + a] * gx + work[i, _T + 3 + a] * gy + work[i, _T + 6 + a] * gz
+                )
         else:
-            _motion_to_child(w, work[p], _V, w, _V)
-            _motion_to_child(w, work[p], _C, w, _C)
+            _motion_to_child(work, i, p, _V, _V)
+            _motion_to_child(work, i, p, _C, _C)
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         vd = qd[i] if use_qd else 0.0
         ad = qdd[i] if use_qdd else 0.0
-        wx, wy, wz = w[_V], w[_V + 1], w[_V + 2]
-        vx, vy, vz = w[_V + 3], w[_V + 4], w[_V + 5]
+        wx, wy, wz = work[i, _V], work[i, _V + 1], work[i, _V + 2]
+        vx, vy, vz = work[i, _V + 3], work[i, _V + 4], work[i, _V + 5]
         if jtype[i] == REVOLUTE:
             # v ×m (S qd) with S qd = (a qd, 0): (w x a qd, v x a qd)
             c0, c1, c2 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
             c3, c4, c5 = _cross(vx, vy, vz, ax * vd, ay * vd, az * vd)
-            w[_C] += c0 + ax * ad
-            w[_C + 1] += c1 + ay * ad
-            w[_C + 2] += c2 + az * ad
-            w[_C + 3] += c3
-            w[_C + 4] += c4
-            w[_C + 5] += c5
+            work[i, _C] += c0 + ax * ad
+            work[i, _C + 1] += c1 + ay * ad
+            work[i, _C + 2] += c2 + az * ad
+            work[i, _C + 3] += c3
+            work[i, _C + 4] += c4
+            work[i, _C + 5] += c5
             wx += ax * vd
             wy += ay * vd
             wz += az * vd
         else:
             c3, c4, c5 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
-            w[_C + 3] += c3 + ax * ad
-            w[_C + 4] += c4 + ay * ad
-            w[_C + 5] += c5 + az * ad
+            work[i, _C + 3] += c3 + ax * ad
+            work[i, _C + 4] += c4 + ay * ad
+            work[i, _C + 5] += c5 + az * ad
             vx += ax * vd
             vy += ay * vd
             vz += az * vd
-        w[_V], w[_V + 1], w[_V + 2] = wx, wy, wz
-        w[_V + 3], w[_V + 4], w[_V + 5] = vx, vy, vz
+        work[i, _V], work[i, _V + 1], work[i, _V + 2] = wx, wy, wz
+        work[i, _V + 3], work[i, _V + 4], work[i, _V + 5] = vx, vy, vz
         m = mass[i]
         hx, hy, hz = lever[i, 0], lever[i, 1], lever[i, 2]
-        Ii = inertia[i]
         # f = I a + v ×f (I v)
-        fa = _rigid_times(m, hx, hy, hz, Ii, w[_C], w[_C + 1], w[_C + 2], w[_C + 3], w[_C + 4],
-                          w[_C + 5])  # fmt: skip
-        iv = _rigid_times(m, hx, hy, hz, Ii, wx, wy, wz, vx, vy, vz)
+        fa = _rigid_times(m, hx, hy, hz, inertia, i, work[i, _C], work[i, _C + 1], work[i, _C + 2], work[i, _C + 3], work[i, _C + 4],
+                          work[i, _C + 5])  # fmt: skip
+        iv = _rigid_times(m, hx, hy, hz, inertia, i, wx, wy, wz, vx, vy, vz)
         # (w, v) ×f (n, f) = (w x n + v x f, w x f)
         e0, e1, e2 = _cross(wx, wy, wz, iv[0], iv[1], iv[2])
         g0, g1, g2 = _cross(vx, vy, vz, iv[3], iv[4], iv[5])
         k0, k1, k2 = _cross(wx, wy, wz, iv[3], iv[4], iv[5])
-        w[_F] = fa[0] + e0 + g0
-        w[_F + 1] = fa[1] + e1 + g1
-        w[_F + 2] = fa[2] + e2 + g2
-        w[_F + 3] = fa[3] + k0
-        w[_F + 4] = fa[4] + k1
-        w[_F + 5] = fa[5] + k2
+        work[i, _F] = fa[0] + e0 + g0
+        work[i, _F + 1] = fa[1] + e1 + g1
+        work[i, _F + 2] = fa[2] + e2 + g2
+        work[i, _F + 3] = fa[3] + k0
+        work[i, _F + 4] = fa[4] + k1
+        work[i, _F + 5] = fa[5] + k2
     for i in range(n - 1, -1, -1):
-        w = work[i]
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         k = _F if jtype[i] == REVOLUTE else _F + 3
-        t = ax * w[k] + ay * w[k + 1] + az * w[k + 2]
+        t = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2]
         if use_qdd:
             t += armature[i] * qdd[i]
         tau_out[i] = t
         p = parent[i]
         if p >= 0:
-            _force_to_parent_add(w, w, _F, work[p], _F)
+            _force_to_parent_add(work, i, _F, p, _F)
 
 
 @njit
@@ -524,40 +524,48 @@ def _sym3_rotate(T, A):
     return c00, c01, c02, c11, c12, c22
 
 
-@njit
-def _composite_to_parent_add(w, dst):
-    """Add the composite rigid inertia (m, h, I) of ``w`` (child frame) to ``dst`` (parent frame).
+@njit_inline
+def _composite_to_parent_add(work, i, d):
+    """Add the composite rigid inertia (m, h, I) of row ``i`` (child frame) to row ``d`` (parent).
 
     ``h' = T h + m p``; ``I' = T I T^T - (p h'^T + h' p^T) + 2 (h'.p) 1 ... `` written out with
     ``hr = T h``: ``I' = Ir - [hr]x[p]x - [p]x[hr]x - m [p]x[p]x``.
     """
-    T = (w[_T], w[_T + 1], w[_T + 2], w[_T + 3], w[_T + 4], w[_T + 5], w[_T + 6], w[_T + 7],
-         w[_T + 8])  # fmt: skip
-    px, py, pz = w[_P], w[_P + 1], w[_P + 2]
-    m = w[_IA]
-    h0, h1, h2 = w[_IA + 1], w[_IA + 2], w[_IA + 3]
+    T = (work[i, _T], work[i, _T + 1], work[i, _T + 2], work[i, _T + 3], work[i, _T + 4], work[i, _T + 5], work[i, _T + 6], work[i, _T + 7],
+         work[i, _T + 8])  # fmt: skip
+    px, py, pz = work[i, _P], work[i, _P + 1], work[i, _P + 2]
+    m = work[i, _IA]
+    h0, h1, h2 = work[i, _IA + 1], work[i, _IA + 2], work[i, _IA + 3]
     hx = T[0] * h0 + T[1] * h1 + T[2] * h2
     hy = T[3] * h0 + T[4] * h1 + T[5] * h2
     hz = T[6] * h0 + T[7] * h1 + T[8] * h2
     r00, r01, r02, r11, r12, r22 = _sym3_rotate(
-        T, (w[_IA + 4], w[_IA + 5], w[_IA + 6], w[_IA + 7], w[_IA + 8], w[_IA + 9])
+        T,
+        (
+            work[i, _IA + 4],
+            work[i, _IA + 5],
+            work[i, _IA + 6],
+            work[i, _IA + 7],
+            work[i, _IA + 8],
+            work[i, _IA + 9],
+        ),
     )
     # -[h]x[p]x - [p]x[h]x = 2 (h.p) 1 - (p h^T + h p^T);  -m [p]x[p]x = m ((p.p) 1 - p p^T)
     hp = hx * px + hy * py + hz * pz
     pp = px * px + py * py + pz * pz
-    dst[_IA] += m
-    dst[_IA + 1] += hx + m * px
-    dst[_IA + 2] += hy + m * py
-    dst[_IA + 3] += hz + m * pz
-    dst[_IA + 4] += r00 + 2.0 * hp - 2.0 * px * hx + m * (pp - px * px)
-    dst[_IA + 5] += r01 - (px * hy + hx * py) - m * px * py
-    dst[_IA + 6] += r02 - (px * hz + hx * pz) - m * px * pz
-    dst[_IA + 7] += r11 + 2.0 * hp - 2.0 * py * hy + m * (pp - py * py)
-    dst[_IA + 8] += r12 - (py * hz + hy * pz) - m * py * pz
-    dst[_IA + 9] += r22 + 2.0 * hp - 2.0 * pz * hz + m * (pp - pz * pz)
+    work[d, _IA] += m
+    work[d, _IA + 1] += hx + m * px
+    work[d, _IA + 2] += hy + m * py
+    work[d, _IA + 3] += hz + m * pz
+    work[d, _IA + 4] += r00 + 2.0 * hp - 2.0 * px * hx + m * (pp - px * px)
+    work[d, _IA + 5] += r01 - (px * hy + hx * py) - m * px * py
+    work[d, _IA + 6] += r02 - (px * hz + hx * pz) - m * px * pz
+    work[d, _IA + 7] += r11 + 2.0 * hp - 2.0 * py * hy + m * (pp - py * py)
+    work[d, _IA + 8] += r12 - (py * hz + hy * pz) - m * py * pz
+    work[d, _IA + 9] += r22 + 2.0 * hp - 2.0 * pz * hz + m * (pp - pz * pz)
 
 
-@njit
+@njit_inline
 def _crba(rb, q, M_out, ldm, work):
     """CRBA into ``M_out[0:n, 0:n]`` (``ldm`` unused; kept for a work-resident M)."""
     parent, jtype, axis = rb[0], rb[1], rb[2]
@@ -565,64 +573,60 @@ def _crba(rb, q, M_out, ldm, work):
     n = parent.shape[0]
     _joint_transforms(rb, q, work)
     for i in range(n):
-        w = work[i]
-        w[_IA] = mass[i]
-        w[_IA + 1] = lever[i, 0]
-        w[_IA + 2] = lever[i, 1]
-        w[_IA + 3] = lever[i, 2]
-        w[_IA + 4] = inertia[i, 0, 0]
-        w[_IA + 5] = inertia[i, 0, 1]
-        w[_IA + 6] = inertia[i, 0, 2]
-        w[_IA + 7] = inertia[i, 1, 1]
-        w[_IA + 8] = inertia[i, 1, 2]
-        w[_IA + 9] = inertia[i, 2, 2]
+        work[i, _IA] = mass[i]
+        work[i, _IA + 1] = lever[i, 0]
+        work[i, _IA + 2] = lever[i, 1]
+        work[i, _IA + 3] = lever[i, 2]
+        work[i, _IA + 4] = inertia[i, 0, 0]
+        work[i, _IA + 5] = inertia[i, 0, 1]
+        work[i, _IA + 6] = inertia[i, 0, 2]
+        work[i, _IA + 7] = inertia[i, 1, 1]
+        work[i, _IA + 8] = inertia[i, 1, 2]
+        work[i, _IA + 9] = inertia[i, 2, 2]
     for i in range(n - 1, -1, -1):
-        w = work[i]
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        m = w[_IA]
-        hx, hy, hz = w[_IA + 1], w[_IA + 2], w[_IA + 3]
-        i00, i01, i02 = w[_IA + 4], w[_IA + 5], w[_IA + 6]
-        i11, i12, i22 = w[_IA + 7], w[_IA + 8], w[_IA + 9]
-        # F = Ic S into w[_F:_F+6]
+        m = work[i, _IA]
+        hx, hy, hz = work[i, _IA + 1], work[i, _IA + 2], work[i, _IA + 3]
+        i00, i01, i02 = work[i, _IA + 4], work[i, _IA + 5], work[i, _IA + 6]
+        i11, i12, i22 = work[i, _IA + 7], work[i, _IA + 8], work[i, _IA + 9]
+        # F = Ic S into work[i, _F:_F+6]
         if jtype[i] == REVOLUTE:
-            w[_F] = i00 * ax + i01 * ay + i02 * az
-            w[_F + 1] = i01 * ax + i11 * ay + i12 * az
-            w[_F + 2] = i02 * ax + i12 * ay + i22 * az
+            work[i, _F] = i00 * ax + i01 * ay + i02 * az
+            work[i, _F + 1] = i01 * ax + i11 * ay + i12 * az
+            work[i, _F + 2] = i02 * ax + i12 * ay + i22 * az
             f0, f1, f2 = _cross(hx, hy, hz, ax, ay, az)
-            w[_F + 3] = -f0
-            w[_F + 4] = -f1
-            w[_F + 5] = -f2
+            work[i, _F + 3] = -f0
+            work[i, _F + 4] = -f1
+            work[i, _F + 5] = -f2
         else:
             f0, f1, f2 = _cross(hx, hy, hz, ax, ay, az)
-            w[_F] = f0
-            w[_F + 1] = f1
-            w[_F + 2] = f2
-            w[_F + 3] = m * ax
-            w[_F + 4] = m * ay
-            w[_F + 5] = m * az
+            work[i, _F] = f0
+            work[i, _F + 1] = f1
+            work[i, _F + 2] = f2
+            work[i, _F + 3] = m * ax
+            work[i, _F + 4] = m * ay
+            work[i, _F + 5] = m * az
         k = _F if jtype[i] == REVOLUTE else _F + 3
-        M_out[i, i] = ax * w[k] + ay * w[k + 1] + az * w[k + 2] + armature[i]
+        M_out[i, i] = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + armature[i]
         # walk up the chain carrying F in the _U slot
         for a in range(6):
-            w[_U + a] = w[_F + a]
+            work[i, _U + a] = work[i, _F + a]
         j = i
         while parent[j] >= 0:
-            wj = work[j]
             p = parent[j]
-            wp = work[p]
             for a in range(6):
-                wp[_UU + 1 + a] = 0.0  # scratch: _UU+1 .. _UU+6 (inside the _A slot)
-            _force_to_parent_add(wj, wj, _U, wp, _UU + 1)
+                work[p, _UU + 1 + a] = 0.0  # scratch: _UU+1 .. _UU+6 (inside the _A slot)
+            _force_to_parent_add(work, j, _U, p, _UU + 1)
             for a in range(6):
-                wp[_U + a] = wp[_UU + 1 + a]
+                work[p, _U + a] = work[p, _UU + 1 + a]
             j = p
             bx, by, bz = axis[j, 0], axis[j, 1], axis[j, 2]
             k = _U if jtype[j] == REVOLUTE else _U + 3
-            v = bx * wp[k] + by * wp[k + 1] + bz * wp[k + 2]
+            v = bx * work[p, k] + by * work[p, k + 1] + bz * work[p, k + 2]
             M_out[i, j] = v
             M_out[j, i] = v
         if parent[i] >= 0:
-            _composite_to_parent_add(w, work[parent[i]])
+            _composite_to_parent_add(work, i, parent[i])
     # non-ancestor pairs are zero
     for i in range(n):
         for j in range(i):
@@ -644,25 +648,44 @@ def crba_into(rb, q, M_out, work):
 # ----------------------------------------------------------------------------------------- ABA
 
 
-@njit
-def _aba_rotate_shift_add(w, src, dst):
+@njit_inline
+def _aba_rotate_shift_add(work, i, d):
     """``dst += X^T src X`` for a symmetric 6x6 spatial inertia ``src`` (angular-first blocks).
 
-    ``src`` / ``dst`` are the work rows; the 6x6 is at ``_IA`` row-major. Blocks
+    ``src`` is row ``i`` (also the transform), ``dst`` row ``d``; the 6x6 is at ``_IA``
+    row-major. Blocks
     ``[[A, B], [B^T, C]]``. Rotate (``A_r = T A T^T`` etc.), then shift by ``p``:
     ``C' = C_r``, ``B' = B_r + [p]x C_r``, ``A' = A_r - B_r [p]x + [p]x B_r^T - [p]x C_r [p]x``.
     """
-    T = (w[_T], w[_T + 1], w[_T + 2], w[_T + 3], w[_T + 4], w[_T + 5], w[_T + 6], w[_T + 7],
-         w[_T + 8])  # fmt: skip
-    px, py, pz = w[_P], w[_P + 1], w[_P + 2]
+    T = (work[i, _T], work[i, _T + 1], work[i, _T + 2], work[i, _T + 3], work[i, _T + 4], work[i, _T + 5], work[i, _T + 6], work[i, _T + 7],
+         work[i, _T + 8])  # fmt: skip
+    px, py, pz = work[i, _P], work[i, _P + 1], work[i, _P + 2]
     o = _IA
-    Ar = _sym3_rotate(T, (src[o], src[o + 1], src[o + 2], src[o + 7], src[o + 8], src[o + 14]))
+    Ar = _sym3_rotate(
+        T,
+        (
+            work[i, o],
+            work[i, o + 1],
+            work[i, o + 2],
+            work[i, o + 7],
+            work[i, o + 8],
+            work[i, o + 14],
+        ),
+    )
     Cr = _sym3_rotate(
-        T, (src[o + 21], src[o + 22], src[o + 23], src[o + 28], src[o + 29], src[o + 35])
+        T,
+        (
+            work[i, o + 21],
+            work[i, o + 22],
+            work[i, o + 23],
+            work[i, o + 28],
+            work[i, o + 29],
+            work[i, o + 35],
+        ),
     )
     # B (general 3x3) at rows 0-2, cols 3-5: Br = T B T^T
-    b = (src[o + 3], src[o + 4], src[o + 5], src[o + 9], src[o + 10], src[o + 11], src[o + 15],
-         src[o + 16], src[o + 17])  # fmt: skip
+    b = (work[i, o + 3], work[i, o + 4], work[i, o + 5], work[i, o + 9], work[i, o + 10], work[i, o + 11], work[i, o + 15],
+         work[i, o + 16], work[i, o + 17])  # fmt: skip
     t0 = (T[0] * b[0] + T[1] * b[3] + T[2] * b[6], T[0] * b[1] + T[1] * b[4] + T[2] * b[7],
           T[0] * b[2] + T[1] * b[5] + T[2] * b[8])  # fmt: skip
     t1 = (T[3] * b[0] + T[4] * b[3] + T[5] * b[6], T[3] * b[1] + T[4] * b[4] + T[5] * b[7],
@@ -721,43 +744,42 @@ def _aba_rotate_shift_add(w, src, dst):
     A11 = a11 + 2.0 * s11 - k11
     A12 = a12 + s12 + s21 - k12
     A22 = a22 + 2.0 * s22 - k22
-    d = dst
-    d[o] += A00
-    d[o + 1] += A01
-    d[o + 2] += A02
-    d[o + 6] += A01
-    d[o + 7] += A11
-    d[o + 8] += A12
-    d[o + 12] += A02
-    d[o + 13] += A12
-    d[o + 14] += A22
-    d[o + 3] += N00
-    d[o + 4] += N01
-    d[o + 5] += N02
-    d[o + 9] += N10
-    d[o + 10] += N11
-    d[o + 11] += N12
-    d[o + 15] += N20
-    d[o + 16] += N21
-    d[o + 17] += N22
-    d[o + 18] += N00
-    d[o + 19] += N10
-    d[o + 20] += N20
-    d[o + 24] += N01
-    d[o + 25] += N11
-    d[o + 26] += N21
-    d[o + 30] += N02
-    d[o + 31] += N12
-    d[o + 32] += N22
-    d[o + 21] += c00
-    d[o + 22] += c01
-    d[o + 23] += c02
-    d[o + 27] += c01
-    d[o + 28] += c11
-    d[o + 29] += c12
-    d[o + 33] += c02
-    d[o + 34] += c12
-    d[o + 35] += c22
+    work[d, o] += A00
+    work[d, o + 1] += A01
+    work[d, o + 2] += A02
+    work[d, o + 6] += A01
+    work[d, o + 7] += A11
+    work[d, o + 8] += A12
+    work[d, o + 12] += A02
+    work[d, o + 13] += A12
+    work[d, o + 14] += A22
+    work[d, o + 3] += N00
+    work[d, o + 4] += N01
+    work[d, o + 5] += N02
+    work[d, o + 9] += N10
+    work[d, o + 10] += N11
+    work[d, o + 11] += N12
+    work[d, o + 15] += N20
+    work[d, o + 16] += N21
+    work[d, o + 17] += N22
+    work[d, o + 18] += N00
+    work[d, o + 19] += N10
+    work[d, o + 20] += N20
+    work[d, o + 24] += N01
+    work[d, o + 25] += N11
+    work[d, o + 26] += N21
+    work[d, o + 30] += N02
+    work[d, o + 31] += N12
+    work[d, o + 32] += N22
+    work[d, o + 21] += c00
+    work[d, o + 22] += c01
+    work[d, o + 23] += c02
+    work[d, o + 27] += c01
+    work[d, o + 28] += c11
+    work[d, o + 29] += c12
+    work[d, o + 33] += c02
+    work[d, o + 34] += c12
+    work[d, o + 35] += c22
 
 
 @njit
@@ -771,17 +793,16 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
     o = _IA
     # pass 1: velocities, velocity-product accelerations c, rigid inertias, bias forces
     for i in range(n):
-        w = work[i]
         p = parent[i]
         if p < 0:
             for a in range(6):
-                w[_V + a] = 0.0
+                work[i, _V + a] = 0.0
         else:
-            _motion_to_child(w, work[p], _V, w, _V)
+            _motion_to_child(work, i, p, _V, _V)
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         vd = qd[i]
-        wx, wy, wz = w[_V], w[_V + 1], w[_V + 2]
-        vx, vy, vz = w[_V + 3], w[_V + 4], w[_V + 5]
+        wx, wy, wz = work[i, _V], work[i, _V + 1], work[i, _V + 2]
+        vx, vy, vz = work[i, _V + 3], work[i, _V + 4], work[i, _V + 5]
         if jtype[i] == REVOLUTE:
             c0, c1, c2 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
             c3, c4, c5 = _cross(vx, vy, vz, ax * vd, ay * vd, az * vd)
@@ -794,90 +815,97 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
             vx += ax * vd
             vy += ay * vd
             vz += az * vd
-        w[_V], w[_V + 1], w[_V + 2] = wx, wy, wz
-        w[_V + 3], w[_V + 4], w[_V + 5] = vx, vy, vz
-        w[_C], w[_C + 1], w[_C + 2] = c0, c1, c2
-        w[_C + 3], w[_C + 4], w[_C + 5] = c3, c4, c5
+        work[i, _V], work[i, _V + 1], work[i, _V + 2] = wx, wy, wz
+        work[i, _V + 3], work[i, _V + 4], work[i, _V + 5] = vx, vy, vz
+        work[i, _C], work[i, _C + 1], work[i, _C + 2] = c0, c1, c2
+        work[i, _C + 3], work[i, _C + 4], work[i, _C + 5] = c3, c4, c5
         m = mass[i]
         hx, hy, hz = lever[i, 0], lever[i, 1], lever[i, 2]
-        Ii = inertia[i]
-        iv = _rigid_times(m, hx, hy, hz, Ii, wx, wy, wz, vx, vy, vz)
+        iv = _rigid_times(m, hx, hy, hz, inertia, i, wx, wy, wz, vx, vy, vz)
         e0, e1, e2 = _cross(wx, wy, wz, iv[0], iv[1], iv[2])
         g0, g1, g2 = _cross(vx, vy, vz, iv[3], iv[4], iv[5])
         k0, k1, k2 = _cross(wx, wy, wz, iv[3], iv[4], iv[5])
-        w[_F] = e0 + g0
-        w[_F + 1] = e1 + g1
-        w[_F + 2] = e2 + g2
-        w[_F + 3] = k0
-        w[_F + 4] = k1
-        w[_F + 5] = k2
+        work[i, _F] = e0 + g0
+        work[i, _F + 1] = e1 + g1
+        work[i, _F + 2] = e2 + g2
+        work[i, _F + 3] = k0
+        work[i, _F + 4] = k1
+        work[i, _F + 5] = k2
         # IA = rigid inertia [[I, [h]x], [[h]x^T, m 1]]
         for r in range(3):
             for c in range(3):
-                w[o + 6 * r + c] = Ii[r, c]
-        w[o + 3], w[o + 4], w[o + 5] = 0.0, -hz, hy
-        w[o + 9], w[o + 10], w[o + 11] = hz, 0.0, -hx
-        w[o + 15], w[o + 16], w[o + 17] = -hy, hx, 0.0
-        w[o + 18], w[o + 19], w[o + 20] = 0.0, hz, -hy
-        w[o + 24], w[o + 25], w[o + 26] = -hz, 0.0, hx
-        w[o + 30], w[o + 31], w[o + 32] = hy, -hx, 0.0
+                work[i, o + 6 * r + c] = inertia[i, r, c]
+        work[i, o + 3], work[i, o + 4], work[i, o + 5] = 0.0, -hz, hy
+        work[i, o + 9], work[i, o + 10], work[i, o + 11] = hz, 0.0, -hx
+        work[i, o + 15], work[i, o + 16], work[i, o + 17] = -hy, hx, 0.0
+        work[i, o + 18], work[i, o + 19], work[i, o + 20] = 0.0, hz, -hy
+        work[i, o + 24], work[i, o + 25], work[i, o + 26] = -hz, 0.0, hx
+        work[i, o + 30], work[i, o + 31], work[i, o + 32] = hy, -hx, 0.0
         for r in range(3):
             for c in range(3):
-                w[o + 21 + 6 * r + c] = m if r == c else 0.0
+                work[i, o + 21 + 6 * r + c] = m if r == c else 0.0
     # pass 2: articulated inertias and bias forces, leaves to root
     for i in range(n - 1, -1, -1):
-        w = work[i]
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         c0 = 0 if jtype[i] == REVOLUTE else 3  # column block of S
         # U = IA S (S selects a combination of columns c0..c0+2)
         for r in range(6):
-            w[_U + r] = (
-                w[o + 6 * r + c0] * ax + w[o + 6 * r + c0 + 1] * ay + w[o + 6 * r + c0 + 2] * az
+            work[i, _U + r] = (
+                work[i, o + 6 * r + c0] * ax
+                + work[i, o + 6 * r + c0 + 1] * ay
+                + work[i, o + 6 * r + c0 + 2] * az
             )
-        D = ax * w[_U + c0] + ay * w[_U + c0 + 1] + az * w[_U + c0 + 2] + armature[i]
-        u = tau[i] - (ax * w[_F + c0] + ay * w[_F + c0 + 1] + az * w[_F + c0 + 2])
-        w[_D] = D
-        w[_UU] = u
+        D = (
+            ax * work[i, _U + c0]
+            + ay * work[i, _U + c0 + 1]
+            + az * work[i, _U + c0 + 2]
+            + armature[i]
+        )
+        u = tau[i] - (ax * work[i, _F + c0] + ay * work[i, _F + c0 + 1] + az * work[i, _F + c0 + 2])
+        work[i, _D] = D
+        work[i, _UU] = u
         p = parent[i]
         if p >= 0:
             Dinv = 1.0 / D
             # Ia = IA - U U^T / D (in place); pa = pA + Ia c + U u / D (into the _A slot)
             for r in range(6):
-                ur = w[_U + r] * Dinv
+                ur = work[i, _U + r] * Dinv
                 for c in range(6):
-                    w[o + 6 * r + c] -= ur * w[_U + c]
+                    work[i, o + 6 * r + c] -= ur * work[i, _U + c]
             for r in range(6):
-                acc = w[_F + r] + w[_U + r] * u * Dinv
+                acc = work[i, _F + r] + work[i, _U + r] * u * Dinv
                 for c in range(6):
-                    acc += w[o + 6 * r + c] * w[_C + c]
-                w[_A + r] = acc
-            _aba_rotate_shift_add(w, w, work[p])
-            _force_to_parent_add(w, w, _A, work[p], _F)
+                    acc += work[i, o + 6 * r + c] * work[i, _C + c]
+                work[i, _A + r] = acc
+            _aba_rotate_shift_add(work, i, p)
+            _force_to_parent_add(work, i, _A, p, _F)
     # pass 3: accelerations, root to leaves
     for i in range(n):
-        w = work[i]
         p = parent[i]
         if p < 0:
             gx, gy, gz = -grav[0], -grav[1], -grav[2]
             for a in range(3):
-                w[_A + a] = w[_C + a]
-                w[_A + 3 + a] = (
-                    w[_T + a] * gx + w[_T + 3 + a] * gy + w[_T + 6 + a] * gz + w[_C + 3 + a]
+                work[i, _A + a] = work[i, _C + a]
+                work[i, _A + 3 + a] = (
+                    work[i, _T + a] * gx
+                    + work[i, _T + 3 + a] * gy
+                    + work[i, _T + 6 + a] * gz
+                    + work[i, _C + 3 + a]
                 )
         else:
-            _motion_to_child(w, work[p], _A, w, _A)
+            _motion_to_child(work, i, p, _A, _A)
             for a in range(6):
-                w[_A + a] += w[_C + a]
+                work[i, _A + a] += work[i, _C + a]
         acc = 0.0
         for r in range(6):
-            acc += w[_U + r] * w[_A + r]
-        qdd = (w[_UU] - acc) / w[_D]
+            acc += work[i, _U + r] * work[i, _A + r]
+        qdd = (work[i, _UU] - acc) / work[i, _D]
         qdd_out[i] = qdd
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         k = _A if jtype[i] == REVOLUTE else _A + 3
-        w[k] += ax * qdd
-        w[k + 1] += ay * qdd
-        w[k + 2] += az * qdd
+        work[i, k] += ax * qdd
+        work[i, k + 1] += ay * qdd
+        work[i, k + 2] += az * qdd
 
 
 # ------------------------------------------------------------------ CRBA + Cholesky alternative
