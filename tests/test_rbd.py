@@ -175,7 +175,7 @@ def test_continuous_joint(tmp_path):
     path.write_text(CONTINUOUS_URDF)
     robot = load_robot(path)
     assert robot.pin_model.nq == 3 and robot.n_dof == 2
-    assert robot.position_lower[0] == -math.pi and robot.position_upper[0] == math.pi
+    assert robot.position_lower[0] == -math.inf and robot.position_upper[0] == math.inf
     errs = max_errors(robot, robot.pin_model, 300, seed=5)
     assert max(errs.values()) < RTOL, errs
 

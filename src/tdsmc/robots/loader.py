@@ -324,7 +324,9 @@ class Robot:
 
     Attributes: ``name``, ``n_dof``, ``joint_names``, ``position_lower`` / ``position_upper``
     (rad or m), ``velocity_limit`` (rad/s or m/s), ``effort_limit`` (N·m or N), ``gravity_vector``
-    (m/s^2, base frame), ``ee_frame`` (the frame of :meth:`fk` and :meth:`jacobian`),
+    (m/s^2, base frame). A limit the description does not give is ``inf`` (a continuous joint,
+    an MJCF joint without ``range``, the FARA AT2's position and velocity limits, which the
+    paper does not state). ``ee_frame`` (the frame of :meth:`fk` and :meth:`jacobian`),
     ``locked_joints`` (name -> value of each joint removed from the model), ``source`` (the file
     or the bundled name), ``format`` (``"urdf"``, ``"mjcf"`` or ``"closed_form"``),
     ``pin_model`` (the reduced Pinocchio model), ``rbd`` (its
@@ -369,8 +371,8 @@ class Robot:
             iq, iv = j.idx_q, j.idx_v
             if cont:
                 self._continuous.append((i - 1, iq))
-                lo.append(-math.pi)
-                hi.append(math.pi)
+                lo.append(-math.inf)
+                hi.append(math.inf)
             else:
                 lo.append(float(pin_model.lowerPositionLimit[iq]))
                 hi.append(float(pin_model.upperPositionLimit[iq]))
@@ -732,8 +734,8 @@ def _load_fara(locked_joints, ee_frame) -> Robot:
     )
     # limits of the paper's experiment (section 4): torque +-[35, 55, 30] N·m; the paper gives
     # no position or velocity limits.
-    robot.position_lower = _ro([-math.pi] * 3)
-    robot.position_upper = _ro([math.pi] * 3)
+    robot.position_lower = _ro([-math.inf] * 3)
+    robot.position_upper = _ro([math.inf] * 3)
     robot.velocity_limit = _ro([math.inf] * 3)
     robot.effort_limit = _ro([35.0, 55.0, 30.0])
     return robot
