@@ -404,3 +404,15 @@ def test_zero_rank_mass_matrix(tmp_path):
 def test_bad_ee_frame():
     with pytest.raises(RobotError, match=r"ee_frame = 'tool1'.*did you mean 'tool0'"):
         load_robot("ur5", ee_frame="tool1")
+
+
+def test_docs_python_examples_run():
+    """docs/robots.md's Python examples run as written."""
+    import re
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "robots.md"
+    blocks = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
+    assert blocks
+    for i, block in enumerate(blocks):
+        exec(compile(block, f"docs/robots.md block {i}", "exec"), {})
