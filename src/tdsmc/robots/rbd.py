@@ -313,7 +313,38 @@ def _joint_transforms(rb, q, work):
     n = parent.shape[0]
     for i in range(n):
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        if jtype[i] == REVOLUTE:
+        if jtype[i] == REVOLUTE and ax == 0.0 and ay == 0.0 and az == 1.0:
+            # about z: T = P Rz, 12 products instead of the 27 + Rodrigues below
+            s = math.sin(q[i])
+            c = math.cos(q[i])
+            for a in range(3):
+                p0 = rot[i, a, 0]
+                p1 = rot[i, a, 1]
+                work[i, _T + 3 * a] = c * p0 + s * p1
+                work[i, _T + 3 * a + 1] = c * p1 - s * p0
+                work[i, _T + 3 * a + 2] = rot[i, a, 2]
+                work[i, _P + a] = trans[i, a]
+        elif jtype[i] == REVOLUTE and ax == 0.0 and ay == 1.0 and az == 0.0:
+            s = math.sin(q[i])
+            c = math.cos(q[i])
+            for a in range(3):
+                p0 = rot[i, a, 0]
+                p2 = rot[i, a, 2]
+                work[i, _T + 3 * a] = c * p0 - s * p2
+                work[i, _T + 3 * a + 1] = rot[i, a, 1]
+                work[i, _T + 3 * a + 2] = s * p0 + c * p2
+                work[i, _P + a] = trans[i, a]
+        elif jtype[i] == REVOLUTE and ax == 1.0 and ay == 0.0 and az == 0.0:
+            s = math.sin(q[i])
+            c = math.cos(q[i])
+            for a in range(3):
+                p1 = rot[i, a, 1]
+                p2 = rot[i, a, 2]
+                work[i, _T + 3 * a] = rot[i, a, 0]
+                work[i, _T + 3 * a + 1] = c * p1 + s * p2
+                work[i, _T + 3 * a + 2] = c * p2 - s * p1
+                work[i, _P + a] = trans[i, a]
+        elif jtype[i] == REVOLUTE:
             s = math.sin(q[i])
             c = math.cos(q[i])
             t = 1.0 - c
@@ -656,6 +687,8 @@ def _aba_rotate_shift_add(work, i, d):
     row-major. Blocks
     ``[[A, B], [B^T, C]]``. Rotate (``A_r = T A T^T`` etc.), then shift by ``p``:
     ``C' = C_r``, ``B' = B_r + [p]x C_r``, ``A' = A_r - B_r [p]x + [p]x B_r^T - [p]x C_r [p]x``.
+    Only the upper triangle of the 6x6 is read and written (``r <= c``; the lower one is
+    never used).
     """
     T = (work[i, _T], work[i, _T + 1], work[i, _T + 2], work[i, _T + 3], work[i, _T + 4], work[i, _T + 5], work[i, _T + 6], work[i, _T + 7],
          work[i, _T + 8])  # fmt: skip
@@ -747,11 +780,8 @@ def _aba_rotate_shift_add(work, i, d):
     work[d, o] += A00
     work[d, o + 1] += A01
     work[d, o + 2] += A02
-    work[d, o + 6] += A01
     work[d, o + 7] += A11
     work[d, o + 8] += A12
-    work[d, o + 12] += A02
-    work[d, o + 13] += A12
     work[d, o + 14] += A22
     work[d, o + 3] += N00
     work[d, o + 4] += N01
@@ -762,24 +792,20 @@ def _aba_rotate_shift_add(work, i, d):
     work[d, o + 15] += N20
     work[d, o + 16] += N21
     work[d, o + 17] += N22
-    work[d, o + 18] += N00
-    work[d, o + 19] += N10
-    work[d, o + 20] += N20
-    work[d, o + 24] += N01
-    work[d, o + 25] += N11
-    work[d, o + 26] += N21
-    work[d, o + 30] += N02
-    work[d, o + 31] += N12
-    work[d, o + 32] += N22
     work[d, o + 21] += c00
     work[d, o + 22] += c01
     work[d, o + 23] += c02
-    work[d, o + 27] += c01
     work[d, o + 28] += c11
     work[d, o + 29] += c12
-    work[d, o + 33] += c02
-    work[d, o + 34] += c12
     work[d, o + 35] += c22
+
+
+@njit
+def _ut(r, c):
+    """Column of entry (r, c) of the symmetric 6x6 at ``_IA`` kept as its upper triangle."""
+    if r <= c:
+        return _IA + 6 * r + c
+    return _IA + 6 * c + r
 
 
 @njit
@@ -831,29 +857,30 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
         work[i, _F + 3] = k0
         work[i, _F + 4] = k1
         work[i, _F + 5] = k2
-        # IA = rigid inertia [[I, [h]x], [[h]x^T, m 1]]
-        for r in range(3):
-            for c in range(3):
-                work[i, o + 6 * r + c] = inertia[i, r, c]
+        # IA = rigid inertia [[I, [h]x], [[h]x^T, m 1]], upper triangle only (r <= c)
+        work[i, o], work[i, o + 1], work[i, o + 2] = (
+            inertia[i, 0, 0],
+            inertia[i, 0, 1],
+            inertia[i, 0, 2],
+        )
+        work[i, o + 7], work[i, o + 8] = inertia[i, 1, 1], inertia[i, 1, 2]
+        work[i, o + 14] = inertia[i, 2, 2]
         work[i, o + 3], work[i, o + 4], work[i, o + 5] = 0.0, -hz, hy
         work[i, o + 9], work[i, o + 10], work[i, o + 11] = hz, 0.0, -hx
         work[i, o + 15], work[i, o + 16], work[i, o + 17] = -hy, hx, 0.0
-        work[i, o + 18], work[i, o + 19], work[i, o + 20] = 0.0, hz, -hy
-        work[i, o + 24], work[i, o + 25], work[i, o + 26] = -hz, 0.0, hx
-        work[i, o + 30], work[i, o + 31], work[i, o + 32] = hy, -hx, 0.0
-        for r in range(3):
-            for c in range(3):
-                work[i, o + 21 + 6 * r + c] = m if r == c else 0.0
+        work[i, o + 21], work[i, o + 22], work[i, o + 23] = m, 0.0, 0.0
+        work[i, o + 28], work[i, o + 29] = m, 0.0
+        work[i, o + 35] = m
     # pass 2: articulated inertias and bias forces, leaves to root
     for i in range(n - 1, -1, -1):
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         c0 = 0 if jtype[i] == REVOLUTE else 3  # column block of S
-        # U = IA S (S selects a combination of columns c0..c0+2)
+        # U = IA S (S selects a combination of columns c0..c0+2); IA holds its upper triangle
         for r in range(6):
             work[i, _U + r] = (
-                work[i, o + 6 * r + c0] * ax
-                + work[i, o + 6 * r + c0 + 1] * ay
-                + work[i, o + 6 * r + c0 + 2] * az
+                work[i, _ut(r, c0)] * ax
+                + work[i, _ut(r, c0 + 1)] * ay
+                + work[i, _ut(r, c0 + 2)] * az
             )
         D = (
             ax * work[i, _U + c0]
@@ -867,15 +894,16 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
         p = parent[i]
         if p >= 0:
             Dinv = 1.0 / D
-            # Ia = IA - U U^T / D (in place); pa = pA + Ia c + U u / D (into the _A slot)
+            # Ia = IA - U U^T / D (in place, upper triangle); pa = pA + Ia c + U u / D (into
+            # the _A slot)
             for r in range(6):
                 ur = work[i, _U + r] * Dinv
-                for c in range(6):
+                for c in range(r, 6):
                     work[i, o + 6 * r + c] -= ur * work[i, _U + c]
             for r in range(6):
                 acc = work[i, _F + r] + work[i, _U + r] * u * Dinv
                 for c in range(6):
-                    acc += work[i, o + 6 * r + c] * work[i, _C + c]
+                    acc += work[i, _ut(r, c)] * work[i, _C + c]
                 work[i, _A + r] = acc
             _aba_rotate_shift_add(work, i, p)
             _force_to_parent_add(work, i, _A, p, _F)
