@@ -416,3 +416,49 @@ def test_docs_python_examples_run():
     assert blocks
     for i, block in enumerate(blocks):
         exec(compile(block, f"docs/robots.md block {i}", "exec"), {})
+
+
+def test_payload_adds_its_gravity_and_inertia():
+    """A point mass m at the tool point adds J_v^T m g to G and m J_v^T J_v to M."""
+    robot = load_robot("panda")
+    m_pay = 1.5
+    heavy = robot.with_payload(m_pay)
+    rb, work = heavy.arrays(), rbd.make_work(heavy)
+    g_vec = -robot.gravity_vector
+    for q, _, _ in states(robot, 20, seed=71):
+        Jv = robot.jacobian(q)[:3]
+        G, M = np.zeros(7), np.zeros((7, 7))
+        rbd.gravity_into(rb, q, G, work)
+        rbd.crba_into(rb, q, M, work)
+        np.testing.assert_allclose(
+            G, robot.gravity(q) + m_pay * Jv.T @ g_vec, rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            M, robot.mass_matrix(q) + m_pay * Jv.T @ Jv, rtol=1e-12, atol=1e-12
+        )
+    # a bad payload gets one error listing every problem
+    with pytest.raises(ValueError) as e:
+        robot.with_payload(-1.0, com=(0, 0), inertia=-np.eye(3))
+    msg = str(e.value)
+    assert "payload mass = -1.0" in msg and "payload com" in msg and "positive semi-definite" in msg
+
+
+def test_payload_with_inertia_matches_a_fixed_link(tmp_path):
+    base = two_link(tmp_path)
+    robot = load_robot(base)
+    text = base.read_text().replace(
+        "</robot>",
+        '<link name="pay"><inertial><origin xyz="0.05 -0.02 0.1" rpy="0 0 0"/><mass value="0.7"/>'
+        '<inertia ixx="0.003" ixy="0.0005" ixz="0" iyy="0.002" iyz="0.0001" izz="0.004"/>'
+        "</inertial></link>" + joint("fix", "l2", "pay", kind="fixed") + "</robot>",
+    )
+    with_link = write(tmp_path, text.split('<robot name="arm">')[1].split("</robot>")[0], "b.urdf")
+    ref = load_robot(with_link, ee_frame="l2")
+    Ic = [[0.003, 0.0005, 0.0], [0.0005, 0.002, 0.0001], [0.0, 0.0001, 0.004]]
+    # the fixed joint's origin is (0, 0, 0.2) in l2: the payload com is at (0.05, -0.02, 0.3)
+    heavy = robot.with_payload(0.7, com=(0.05, -0.02, 0.3), inertia=Ic)
+    rb, work = heavy.arrays(), rbd.make_work(heavy)
+    for q, qd, tau in states(robot, 20, seed=73):
+        a = np.zeros(2)
+        rbd.aba_into(rb, q, qd, tau, a, work)
+        np.testing.assert_allclose(a, ref.forward_dynamics(q, qd, tau), rtol=1e-12, atol=1e-12)

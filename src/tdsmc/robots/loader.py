@@ -498,6 +498,52 @@ class Robot:
             self._vec(tau, "tau"),
         ).copy()  # fmt: skip
 
+    def with_payload(self, mass: float, com=(0.0, 0.0, 0.0), inertia=None, frame=None):
+        """The :class:`~tdsmc.robots.rbd.RBDModel` of this robot carrying a rigid payload.
+
+        ``mass`` (kg) with its centre of mass at ``com`` (m, in ``frame``'s axes and origin;
+        default :attr:`ee_frame`) and rotational inertia ``inertia`` (3x3, kg m^2, about the
+        centre of mass, in ``frame``'s axes; default zero: a point mass). The payload is added to
+        the body that carries the frame; the robot itself is unchanged.
+        """
+        import pinocchio as pin
+
+        problems = []
+        try:
+            mass = float(mass)
+        except (TypeError, ValueError):
+            mass = math.nan
+        if not (math.isfinite(mass) and mass >= 0.0):
+            problems.append(f"payload mass = {mass!r}: expected a finite number >= 0 (kg)")
+        c = np.asarray(com, dtype=np.float64)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            problems.append(
+                f"payload com = {np.asarray(com).tolist()}: expected 3 finite numbers (m)"
+            )
+        Ic = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=np.float64)
+        if Ic.shape != (3, 3) or not np.all(np.isfinite(Ic)):
+            problems.append("payload inertia: expected a finite 3x3 matrix (kg m^2)")
+        elif not np.allclose(Ic, Ic.T, rtol=0, atol=1e-12 * max(1.0, np.abs(Ic).max())) or (
+            np.linalg.eigvalsh(0.5 * (Ic + Ic.T))[0] < -1e-12 * max(1.0, np.abs(Ic).max())
+        ):
+            problems.append(
+                f"payload inertia = {Ic.tolist()}: expected a symmetric positive semi-definite "
+                "matrix"
+            )
+        if problems:
+            raise ValueError("; ".join(problems))
+        fid = self._frame_id(frame)
+        pm = self.pin_model.copy()
+        f = pm.frames[fid]
+        j = f.parentJoint
+        if j == 0:
+            raise ValueError(
+                f"frame = {pm.frames[fid].name!r}: fixed to the base, carries no payload"
+            )
+        Y = pin.Inertia(mass, c, 0.5 * (Ic + Ic.T))
+        pm.inertias[j] = pm.inertias[j] + f.placement.act(Y)
+        return _rbd.from_pinocchio(pm, name=f"{self.name}+payload")
+
     # ------------------------------------------------------------------------------ kinematics
 
     def _frame_id(self, frame: str | None) -> int:
