@@ -40,8 +40,10 @@ Conventions (Featherstone's, angular part first; they are internal, the results 
 * ``gravity``: the gravity acceleration vector in the base frame (``(0, 0, -9.81)``).
 
 Implementation notes: spatial transforms are applied as a 3x3 rotation and a cross product,
-never as 6x6 products; rigid inertias are kept as (m, m c, I); articulated inertias as 6x6
-symmetric blocks transformed block-wise; the joint subspaces are applied as axis dot products.
+never as 6x6 products; rigid inertias are kept as (m, m c, I); CRBA and RNEA work in body
+frames, with joint subspaces applied as axis dot products; the ABA works in world axes about
+the world origin (as Pinocchio's own ``aba``): each body's rigid inertia is transformed once,
+articulated inertias (upper triangles of symmetric 6x6) then add up without transforms.
 """
 
 from __future__ import annotations
@@ -68,9 +70,10 @@ _U = 66  # U = IA S
 _D = 72  # D = S^T U + armature
 _UU = 73  # u = tau - S^T pA
 _A = 74  # spatial acceleration (ABA pass 3)
+_S = 80  # joint motion subspace in world axes (ABA)
 #: Columns of the per-body part of the work buffer; :func:`make_work` appends ``n + 1`` more
 #: for :func:`fd_crba_into` (M and the bias).
-WORK_COLS = 80
+WORK_COLS = 86
 
 
 @dataclass(frozen=True, eq=False)
@@ -680,260 +683,248 @@ def crba_into(rb, q, M_out, work):
 
 
 @njit_inline
-def _aba_rotate_shift_add(work, i, d):
-    """``dst += X^T src X`` for a symmetric 6x6 spatial inertia ``src`` (angular-first blocks).
+def _rigid_world(T, px, py, pz, m, h0, h1, h2, i00, i01, i02, i11, i12, i22):
+    """A body's rigid inertia (m, h, I about its origin, body axes) in world axes about the
+    world origin, the body frame being at ``p`` with orientation ``T`` (body -> world).
 
-    ``src`` is row ``i`` (also the transform), ``dst`` row ``d``; the 6x6 is at ``_IA``
-    row-major. Blocks
-    ``[[A, B], [B^T, C]]``. Rotate (``A_r = T A T^T`` etc.), then shift by ``p``:
-    ``C' = C_r``, ``B' = B_r + [p]x C_r``, ``A' = A_r - B_r [p]x + [p]x B_r^T - [p]x C_r [p]x``.
-    Only the upper triangle of the 6x6 is read and written (``r <= c``; the lower one is
-    never used).
+    Returns ``(hx, hy, hz, I00, I01, I02, I11, I12, I22)``: ``h' = T h + m p``,
+    ``I' = T I T^T - [hr]x[p]x - [p]x[hr]x - m [p]x[p]x`` with ``hr = T h``.
     """
-    T = (work[i, _T], work[i, _T + 1], work[i, _T + 2], work[i, _T + 3], work[i, _T + 4], work[i, _T + 5], work[i, _T + 6], work[i, _T + 7],
-         work[i, _T + 8])  # fmt: skip
-    px, py, pz = work[i, _P], work[i, _P + 1], work[i, _P + 2]
-    o = _IA
-    Ar = _sym3_rotate(
-        T,
-        (
-            work[i, o],
-            work[i, o + 1],
-            work[i, o + 2],
-            work[i, o + 7],
-            work[i, o + 8],
-            work[i, o + 14],
-        ),
+    hx = T[0] * h0 + T[1] * h1 + T[2] * h2
+    hy = T[3] * h0 + T[4] * h1 + T[5] * h2
+    hz = T[6] * h0 + T[7] * h1 + T[8] * h2
+    r00, r01, r02, r11, r12, r22 = _sym3_rotate(T, (i00, i01, i02, i11, i12, i22))
+    hp = hx * px + hy * py + hz * pz
+    pp = px * px + py * py + pz * pz
+    return (
+        hx + m * px,
+        hy + m * py,
+        hz + m * pz,
+        r00 + 2.0 * hp - 2.0 * px * hx + m * (pp - px * px),
+        r01 - (px * hy + hx * py) - m * px * py,
+        r02 - (px * hz + hx * pz) - m * px * pz,
+        r11 + 2.0 * hp - 2.0 * py * hy + m * (pp - py * py),
+        r12 - (py * hz + hy * pz) - m * py * pz,
+        r22 + 2.0 * hp - 2.0 * pz * hz + m * (pp - pz * pz),
     )
-    Cr = _sym3_rotate(
-        T,
-        (
-            work[i, o + 21],
-            work[i, o + 22],
-            work[i, o + 23],
-            work[i, o + 28],
-            work[i, o + 29],
-            work[i, o + 35],
-        ),
-    )
-    # B (general 3x3) at rows 0-2, cols 3-5: Br = T B T^T
-    b = (work[i, o + 3], work[i, o + 4], work[i, o + 5], work[i, o + 9], work[i, o + 10], work[i, o + 11], work[i, o + 15],
-         work[i, o + 16], work[i, o + 17])  # fmt: skip
-    t0 = (T[0] * b[0] + T[1] * b[3] + T[2] * b[6], T[0] * b[1] + T[1] * b[4] + T[2] * b[7],
-          T[0] * b[2] + T[1] * b[5] + T[2] * b[8])  # fmt: skip
-    t1 = (T[3] * b[0] + T[4] * b[3] + T[5] * b[6], T[3] * b[1] + T[4] * b[4] + T[5] * b[7],
-          T[3] * b[2] + T[4] * b[5] + T[5] * b[8])  # fmt: skip
-    t2 = (T[6] * b[0] + T[7] * b[3] + T[8] * b[6], T[6] * b[1] + T[7] * b[4] + T[8] * b[7],
-          T[6] * b[2] + T[7] * b[5] + T[8] * b[8])  # fmt: skip
-    B00 = t0[0] * T[0] + t0[1] * T[1] + t0[2] * T[2]
-    B01 = t0[0] * T[3] + t0[1] * T[4] + t0[2] * T[5]
-    B02 = t0[0] * T[6] + t0[1] * T[7] + t0[2] * T[8]
-    B10 = t1[0] * T[0] + t1[1] * T[1] + t1[2] * T[2]
-    B11 = t1[0] * T[3] + t1[1] * T[4] + t1[2] * T[5]
-    B12 = t1[0] * T[6] + t1[1] * T[7] + t1[2] * T[8]
-    B20 = t2[0] * T[0] + t2[1] * T[1] + t2[2] * T[2]
-    B21 = t2[0] * T[3] + t2[1] * T[4] + t2[2] * T[5]
-    B22 = t2[0] * T[6] + t2[1] * T[7] + t2[2] * T[8]
-    c00, c01, c02, c11, c12, c22 = Cr
-    # [p]x C (3x3): rows of [p]x are (0,-pz,py), (pz,0,-px), (-py,px,0)
-    pc00 = -pz * c01 + py * c02
-    pc01 = -pz * c11 + py * c12
-    pc02 = -pz * c12 + py * c22
-    pc10 = pz * c00 - px * c02
-    pc11 = pz * c01 - px * c12
-    pc12 = pz * c02 - px * c22
-    pc20 = -py * c00 + px * c01
-    pc21 = -py * c01 + px * c11
-    pc22 = -py * c02 + px * c12
-    # B' = Br + [p]x C
-    N00, N01, N02 = B00 + pc00, B01 + pc01, B02 + pc02
-    N10, N11, N12 = B10 + pc10, B11 + pc11, B12 + pc12
-    N20, N21, N22 = B20 + pc20, B21 + pc21, B22 + pc22
-    # A' = Ar - Br [p]x + [p]x Br^T - [p]x C [p]x
-    #    = Ar + S + S^T - [p]x C [p]x with S = [p]x Br^T  (since -Br [p]x = ([p]x Br^T)^T)
-    # ([p]x C [p]x)^T = [p]x C [p]x (symmetric, [p]x^T = -[p]x appears twice)
-    # [p]x Br^T:
-    s00 = -pz * B01 + py * B02
-    s01 = -pz * B11 + py * B12
-    s02 = -pz * B21 + py * B22
-    s10 = pz * B00 - px * B02
-    s11 = pz * B10 - px * B12
-    s12 = pz * B20 - px * B22
-    s20 = -py * B00 + px * B01
-    s21 = -py * B10 + px * B11
-    s22 = -py * B20 + px * B21
-    # K = ([p]x C) [p]x: row r of pc times columns of [p]x: col0 = (0, pz, -py),
-    # col1 = (-pz, 0, px), col2 = (py, -px, 0)
-    k00 = pc01 * pz - pc02 * py
-    k01 = -pc00 * pz + pc02 * px
-    k02 = pc00 * py - pc01 * px
-    k11 = -pc10 * pz + pc12 * px
-    k12 = pc10 * py - pc11 * px
-    k22 = pc20 * py - pc21 * px
-    a00, a01, a02, a11, a12, a22 = Ar
-    A00 = a00 + 2.0 * s00 - k00
-    A01 = a01 + s01 + s10 - k01
-    A02 = a02 + s02 + s20 - k02
-    A11 = a11 + 2.0 * s11 - k11
-    A12 = a12 + s12 + s21 - k12
-    A22 = a22 + 2.0 * s22 - k22
-    work[d, o] += A00
-    work[d, o + 1] += A01
-    work[d, o + 2] += A02
-    work[d, o + 7] += A11
-    work[d, o + 8] += A12
-    work[d, o + 14] += A22
-    work[d, o + 3] += N00
-    work[d, o + 4] += N01
-    work[d, o + 5] += N02
-    work[d, o + 9] += N10
-    work[d, o + 10] += N11
-    work[d, o + 11] += N12
-    work[d, o + 15] += N20
-    work[d, o + 16] += N21
-    work[d, o + 17] += N22
-    work[d, o + 21] += c00
-    work[d, o + 22] += c01
-    work[d, o + 23] += c02
-    work[d, o + 28] += c11
-    work[d, o + 29] += c12
-    work[d, o + 35] += c22
-
-
-@njit
-def _ut(r, c):
-    """Column of entry (r, c) of the symmetric 6x6 at ``_IA`` kept as its upper triangle."""
-    if r <= c:
-        return _IA + 6 * r + c
-    return _IA + 6 * c + r
 
 
 @njit
 def aba_into(rb, q, qd, tau, qdd_out, work):
     """``qdd_out = M(q)^-1 (tau - C(q, qd) qd - G(q))`` (articulated body algorithm, Pinocchio's
-    aba). ``qdd_out`` must not alias ``tau``."""
+    aba). ``qdd_out`` must not alias ``tau``.
+
+    Written in world axes about the world origin (as Pinocchio's own aba): each body's rigid
+    inertia is rotated and shifted once, articulated inertias then add up without transforms,
+    and the joint subspaces ``S = (s, p x s)`` (revolute) or ``(0, s)`` (prismatic) are 6-vectors.
+    """
     parent, jtype, axis = rb[0], rb[1], rb[2]
     mass, lever, inertia, armature, grav = rb[5], rb[6], rb[7], rb[8], rb[9]
     n = parent.shape[0]
     _joint_transforms(rb, q, work)
     o = _IA
-    # pass 1: velocities, velocity-product accelerations c, rigid inertias, bias forces
+    # pass 1: placements, subspaces, velocities, c = v x S qd, rigid inertias, bias forces
     for i in range(n):
         p = parent[i]
-        if p < 0:
-            for a in range(6):
-                work[i, _V + a] = 0.0
+        t0, t1, t2 = work[i, _T], work[i, _T + 1], work[i, _T + 2]
+        t3, t4, t5 = work[i, _T + 3], work[i, _T + 4], work[i, _T + 5]
+        t6, t7, t8 = work[i, _T + 6], work[i, _T + 7], work[i, _T + 8]
+        lx, ly, lz = work[i, _P], work[i, _P + 1], work[i, _P + 2]
+        if p >= 0:
+            # oR_i = oR_p T_i, op_i = op_p + oR_p p_i
+            R = (work[p, _T], work[p, _T + 1], work[p, _T + 2], work[p, _T + 3], work[p, _T + 4],
+                 work[p, _T + 5], work[p, _T + 6], work[p, _T + 7], work[p, _T + 8])  # fmt: skip
+            px = work[p, _P] + R[0] * lx + R[1] * ly + R[2] * lz
+            py = work[p, _P + 1] + R[3] * lx + R[4] * ly + R[5] * lz
+            pz = work[p, _P + 2] + R[6] * lx + R[7] * ly + R[8] * lz
+            T = (R[0] * t0 + R[1] * t3 + R[2] * t6, R[0] * t1 + R[1] * t4 + R[2] * t7,
+                 R[0] * t2 + R[1] * t5 + R[2] * t8,
+                 R[3] * t0 + R[4] * t3 + R[5] * t6, R[3] * t1 + R[4] * t4 + R[5] * t7,
+                 R[3] * t2 + R[4] * t5 + R[5] * t8,
+                 R[6] * t0 + R[7] * t3 + R[8] * t6, R[6] * t1 + R[7] * t4 + R[8] * t7,
+                 R[6] * t2 + R[7] * t5 + R[8] * t8)  # fmt: skip
+            for a in range(9):
+                work[i, _T + a] = T[a]
+            work[i, _P], work[i, _P + 1], work[i, _P + 2] = px, py, pz
         else:
-            _motion_to_child(work, i, p, _V, _V)
+            T = (t0, t1, t2, t3, t4, t5, t6, t7, t8)
+            px, py, pz = lx, ly, lz
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        vd = qd[i]
-        wx, wy, wz = work[i, _V], work[i, _V + 1], work[i, _V + 2]
-        vx, vy, vz = work[i, _V + 3], work[i, _V + 4], work[i, _V + 5]
+        sx = T[0] * ax + T[1] * ay + T[2] * az
+        sy = T[3] * ax + T[4] * ay + T[5] * az
+        sz = T[6] * ax + T[7] * ay + T[8] * az
         if jtype[i] == REVOLUTE:
-            c0, c1, c2 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
-            c3, c4, c5 = _cross(vx, vy, vz, ax * vd, ay * vd, az * vd)
-            wx += ax * vd
-            wy += ay * vd
-            wz += az * vd
+            s0, s1, s2 = sx, sy, sz
+            s3, s4, s5 = _cross(px, py, pz, sx, sy, sz)
         else:
-            c0, c1, c2 = 0.0, 0.0, 0.0
-            c3, c4, c5 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
-            vx += ax * vd
-            vy += ay * vd
-            vz += az * vd
+            s0, s1, s2 = 0.0, 0.0, 0.0
+            s3, s4, s5 = sx, sy, sz
+        work[i, _S], work[i, _S + 1], work[i, _S + 2] = s0, s1, s2
+        work[i, _S + 3], work[i, _S + 4], work[i, _S + 5] = s3, s4, s5
+        vd = qd[i]
+        if p >= 0:
+            pw0, pw1, pw2 = work[p, _V], work[p, _V + 1], work[p, _V + 2]
+            pv0, pv1, pv2 = work[p, _V + 3], work[p, _V + 4], work[p, _V + 5]
+        else:
+            pw0, pw1, pw2, pv0, pv1, pv2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        # c = v_p x_m (S qd) = (w x w_j, w x v_j + v x w_j) with S qd = (w_j, v_j)
+        jw0, jw1, jw2 = s0 * vd, s1 * vd, s2 * vd
+        jv0, jv1, jv2 = s3 * vd, s4 * vd, s5 * vd
+        c0, c1, c2 = _cross(pw0, pw1, pw2, jw0, jw1, jw2)
+        e0, e1, e2 = _cross(pw0, pw1, pw2, jv0, jv1, jv2)
+        f0, f1, f2 = _cross(pv0, pv1, pv2, jw0, jw1, jw2)
+        work[i, _C], work[i, _C + 1], work[i, _C + 2] = c0, c1, c2
+        work[i, _C + 3], work[i, _C + 4], work[i, _C + 5] = e0 + f0, e1 + f1, e2 + f2
+        wx, wy, wz = pw0 + jw0, pw1 + jw1, pw2 + jw2
+        vx, vy, vz = pv0 + jv0, pv1 + jv1, pv2 + jv2
         work[i, _V], work[i, _V + 1], work[i, _V + 2] = wx, wy, wz
         work[i, _V + 3], work[i, _V + 4], work[i, _V + 5] = vx, vy, vz
-        work[i, _C], work[i, _C + 1], work[i, _C + 2] = c0, c1, c2
-        work[i, _C + 3], work[i, _C + 4], work[i, _C + 5] = c3, c4, c5
         m = mass[i]
-        hx, hy, hz = lever[i, 0], lever[i, 1], lever[i, 2]
-        iv = _rigid_times(m, hx, hy, hz, inertia, i, wx, wy, wz, vx, vy, vz)
-        e0, e1, e2 = _cross(wx, wy, wz, iv[0], iv[1], iv[2])
-        g0, g1, g2 = _cross(vx, vy, vz, iv[3], iv[4], iv[5])
-        k0, k1, k2 = _cross(wx, wy, wz, iv[3], iv[4], iv[5])
-        work[i, _F] = e0 + g0
-        work[i, _F + 1] = e1 + g1
-        work[i, _F + 2] = e2 + g2
-        work[i, _F + 3] = k0
-        work[i, _F + 4] = k1
-        work[i, _F + 5] = k2
-        # IA = rigid inertia [[I, [h]x], [[h]x^T, m 1]], upper triangle only (r <= c)
-        work[i, o], work[i, o + 1], work[i, o + 2] = (
-            inertia[i, 0, 0],
-            inertia[i, 0, 1],
-            inertia[i, 0, 2],
-        )
-        work[i, o + 7], work[i, o + 8] = inertia[i, 1, 1], inertia[i, 1, 2]
-        work[i, o + 14] = inertia[i, 2, 2]
+        hx, hy, hz, i00, i01, i02, i11, i12, i22 = _rigid_world(
+            T, px, py, pz, m, lever[i, 0], lever[i, 1], lever[i, 2], inertia[i, 0, 0],
+            inertia[i, 0, 1], inertia[i, 0, 2], inertia[i, 1, 1], inertia[i, 1, 2],
+            inertia[i, 2, 2],
+        )  # fmt: skip
+        # pA = v x_f (I v): I v = (I w + h x v, m v - h x w)
+        g0, g1, g2 = _cross(hx, hy, hz, vx, vy, vz)
+        k0, k1, k2 = _cross(hx, hy, hz, wx, wy, wz)
+        n0 = i00 * wx + i01 * wy + i02 * wz + g0
+        n1 = i01 * wx + i11 * wy + i12 * wz + g1
+        n2 = i02 * wx + i12 * wy + i22 * wz + g2
+        l0, l1, l2 = m * vx - k0, m * vy - k1, m * vz - k2
+        d0, d1, d2 = _cross(wx, wy, wz, n0, n1, n2)
+        r0, r1, r2 = _cross(vx, vy, vz, l0, l1, l2)
+        z0, z1, z2 = _cross(wx, wy, wz, l0, l1, l2)
+        work[i, _F], work[i, _F + 1], work[i, _F + 2] = d0 + r0, d1 + r1, d2 + r2
+        work[i, _F + 3], work[i, _F + 4], work[i, _F + 5] = z0, z1, z2
+        # IA = [[I, [h]x], [[h]x^T, m 1]], upper triangle
+        work[i, o], work[i, o + 1], work[i, o + 2] = i00, i01, i02
+        work[i, o + 7], work[i, o + 8], work[i, o + 14] = i11, i12, i22
         work[i, o + 3], work[i, o + 4], work[i, o + 5] = 0.0, -hz, hy
         work[i, o + 9], work[i, o + 10], work[i, o + 11] = hz, 0.0, -hx
         work[i, o + 15], work[i, o + 16], work[i, o + 17] = -hy, hx, 0.0
         work[i, o + 21], work[i, o + 22], work[i, o + 23] = m, 0.0, 0.0
-        work[i, o + 28], work[i, o + 29] = m, 0.0
-        work[i, o + 35] = m
-    # pass 2: articulated inertias and bias forces, leaves to root
+        work[i, o + 28], work[i, o + 29], work[i, o + 35] = m, 0.0, m
+    # pass 2: articulated inertias and bias forces, leaves to root (no transforms)
     for i in range(n - 1, -1, -1):
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        c0 = 0 if jtype[i] == REVOLUTE else 3  # column block of S
-        # U = IA S (S selects a combination of columns c0..c0+2); IA holds its upper triangle
-        for r in range(6):
-            work[i, _U + r] = (
-                work[i, _ut(r, c0)] * ax
-                + work[i, _ut(r, c0 + 1)] * ay
-                + work[i, _ut(r, c0 + 2)] * az
-            )
-        D = (
-            ax * work[i, _U + c0]
-            + ay * work[i, _U + c0 + 1]
-            + az * work[i, _U + c0 + 2]
-            + armature[i]
-        )
-        u = tau[i] - (ax * work[i, _F + c0] + ay * work[i, _F + c0 + 1] + az * work[i, _F + c0 + 2])
+        a00, a01, a02 = work[i, o], work[i, o + 1], work[i, o + 2]
+        a11, a12, a22 = work[i, o + 7], work[i, o + 8], work[i, o + 14]
+        b00, b01, b02 = work[i, o + 3], work[i, o + 4], work[i, o + 5]
+        b10, b11, b12 = work[i, o + 9], work[i, o + 10], work[i, o + 11]
+        b20, b21, b22 = work[i, o + 15], work[i, o + 16], work[i, o + 17]
+        k00, k01, k02 = work[i, o + 21], work[i, o + 22], work[i, o + 23]
+        k11, k12, k22 = work[i, o + 28], work[i, o + 29], work[i, o + 35]
+        s0, s1, s2 = work[i, _S], work[i, _S + 1], work[i, _S + 2]
+        s3, s4, s5 = work[i, _S + 3], work[i, _S + 4], work[i, _S + 5]
+        # U = IA S
+        u0 = a00 * s0 + a01 * s1 + a02 * s2 + b00 * s3 + b01 * s4 + b02 * s5
+        u1 = a01 * s0 + a11 * s1 + a12 * s2 + b10 * s3 + b11 * s4 + b12 * s5
+        u2 = a02 * s0 + a12 * s1 + a22 * s2 + b20 * s3 + b21 * s4 + b22 * s5
+        u3 = b00 * s0 + b10 * s1 + b20 * s2 + k00 * s3 + k01 * s4 + k02 * s5
+        u4 = b01 * s0 + b11 * s1 + b21 * s2 + k01 * s3 + k11 * s4 + k12 * s5
+        u5 = b02 * s0 + b12 * s1 + b22 * s2 + k02 * s3 + k12 * s4 + k22 * s5
+        D = s0 * u0 + s1 * u1 + s2 * u2 + s3 * u3 + s4 * u4 + s5 * u5 + armature[i]
+        u = tau[i] - (
+            s0 * work[i, _F] + s1 * work[i, _F + 1] + s2 * work[i, _F + 2]
+            + s3 * work[i, _F + 3] + s4 * work[i, _F + 4] + s5 * work[i, _F + 5]
+        )  # fmt: skip
+        work[i, _U], work[i, _U + 1], work[i, _U + 2] = u0, u1, u2
+        work[i, _U + 3], work[i, _U + 4], work[i, _U + 5] = u3, u4, u5
         work[i, _D] = D
         work[i, _UU] = u
         p = parent[i]
         if p >= 0:
             Dinv = 1.0 / D
-            # Ia = IA - U U^T / D (in place, upper triangle); pa = pA + Ia c + U u / D (into
-            # the _A slot)
-            for r in range(6):
-                ur = work[i, _U + r] * Dinv
-                for c in range(r, 6):
-                    work[i, o + 6 * r + c] -= ur * work[i, _U + c]
-            for r in range(6):
-                acc = work[i, _F + r] + work[i, _U + r] * u * Dinv
-                for c in range(6):
-                    acc += work[i, _ut(r, c)] * work[i, _C + c]
-                work[i, _A + r] = acc
-            _aba_rotate_shift_add(work, i, p)
-            _force_to_parent_add(work, i, _A, p, _F)
-    # pass 3: accelerations, root to leaves
+            v0, v1, v2, v3, v4, v5 = (
+                u0 * Dinv,
+                u1 * Dinv,
+                u2 * Dinv,
+                u3 * Dinv,
+                u4 * Dinv,
+                u5 * Dinv,
+            )
+            a00 -= v0 * u0
+            a01 -= v0 * u1
+            a02 -= v0 * u2
+            a11 -= v1 * u1
+            a12 -= v1 * u2
+            a22 -= v2 * u2
+            b00 -= v0 * u3
+            b01 -= v0 * u4
+            b02 -= v0 * u5
+            b10 -= v1 * u3
+            b11 -= v1 * u4
+            b12 -= v1 * u5
+            b20 -= v2 * u3
+            b21 -= v2 * u4
+            b22 -= v2 * u5
+            k00 -= v3 * u3
+            k01 -= v3 * u4
+            k02 -= v3 * u5
+            k11 -= v4 * u4
+            k12 -= v4 * u5
+            k22 -= v5 * u5
+            c0, c1, c2 = work[i, _C], work[i, _C + 1], work[i, _C + 2]
+            c3, c4, c5 = work[i, _C + 3], work[i, _C + 4], work[i, _C + 5]
+            work[p, _F] += (work[i, _F] + v0 * u + a00 * c0 + a01 * c1 + a02 * c2
+                            + b00 * c3 + b01 * c4 + b02 * c5)  # fmt: skip
+            work[p, _F + 1] += (work[i, _F + 1] + v1 * u + a01 * c0 + a11 * c1 + a12 * c2
+                                + b10 * c3 + b11 * c4 + b12 * c5)  # fmt: skip
+            work[p, _F + 2] += (work[i, _F + 2] + v2 * u + a02 * c0 + a12 * c1 + a22 * c2
+                                + b20 * c3 + b21 * c4 + b22 * c5)  # fmt: skip
+            work[p, _F + 3] += (work[i, _F + 3] + v3 * u + b00 * c0 + b10 * c1 + b20 * c2
+                                + k00 * c3 + k01 * c4 + k02 * c5)  # fmt: skip
+            work[p, _F + 4] += (work[i, _F + 4] + v4 * u + b01 * c0 + b11 * c1 + b21 * c2
+                                + k01 * c3 + k11 * c4 + k12 * c5)  # fmt: skip
+            work[p, _F + 5] += (work[i, _F + 5] + v5 * u + b02 * c0 + b12 * c1 + b22 * c2
+                                + k02 * c3 + k12 * c4 + k22 * c5)  # fmt: skip
+            work[p, o] += a00
+            work[p, o + 1] += a01
+            work[p, o + 2] += a02
+            work[p, o + 7] += a11
+            work[p, o + 8] += a12
+            work[p, o + 14] += a22
+            work[p, o + 3] += b00
+            work[p, o + 4] += b01
+            work[p, o + 5] += b02
+            work[p, o + 9] += b10
+            work[p, o + 10] += b11
+            work[p, o + 11] += b12
+            work[p, o + 15] += b20
+            work[p, o + 16] += b21
+            work[p, o + 17] += b22
+            work[p, o + 21] += k00
+            work[p, o + 22] += k01
+            work[p, o + 23] += k02
+            work[p, o + 28] += k11
+            work[p, o + 29] += k12
+            work[p, o + 35] += k22
+    # pass 3: accelerations, root to leaves: a = a_p + c + S qdd (a_base = (0, -g))
     for i in range(n):
         p = parent[i]
         if p < 0:
-            gx, gy, gz = -grav[0], -grav[1], -grav[2]
-            for a in range(3):
-                work[i, _A + a] = work[i, _C + a]
-                work[i, _A + 3 + a] = (
-                    work[i, _T + a] * gx
-                    + work[i, _T + 3 + a] * gy
-                    + work[i, _T + 6 + a] * gz
-                    + work[i, _C + 3 + a]
-                )
+            a0, a1, a2, a3, a4, a5 = 0.0, 0.0, 0.0, -grav[0], -grav[1], -grav[2]
         else:
-            _motion_to_child(work, i, p, _A, _A)
-            for a in range(6):
-                work[i, _A + a] += work[i, _C + a]
-        acc = 0.0
-        for r in range(6):
-            acc += work[i, _U + r] * work[i, _A + r]
+            a0, a1, a2 = work[p, _A], work[p, _A + 1], work[p, _A + 2]
+            a3, a4, a5 = work[p, _A + 3], work[p, _A + 4], work[p, _A + 5]
+        a0 += work[i, _C]
+        a1 += work[i, _C + 1]
+        a2 += work[i, _C + 2]
+        a3 += work[i, _C + 3]
+        a4 += work[i, _C + 4]
+        a5 += work[i, _C + 5]
+        acc = (
+            work[i, _U] * a0 + work[i, _U + 1] * a1 + work[i, _U + 2] * a2
+            + work[i, _U + 3] * a3 + work[i, _U + 4] * a4 + work[i, _U + 5] * a5
+        )  # fmt: skip
         qdd = (work[i, _UU] - acc) / work[i, _D]
         qdd_out[i] = qdd
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        k = _A if jtype[i] == REVOLUTE else _A + 3
-        work[i, k] += ax * qdd
-        work[i, k + 1] += ay * qdd
-        work[i, k + 2] += az * qdd
+        work[i, _A] = a0 + work[i, _S] * qdd
+        work[i, _A + 1] = a1 + work[i, _S + 1] * qdd
+        work[i, _A + 2] = a2 + work[i, _S + 2] * qdd
+        work[i, _A + 3] = a3 + work[i, _S + 3] * qdd
+        work[i, _A + 4] = a4 + work[i, _S + 4] * qdd
+        work[i, _A + 5] = a5 + work[i, _S + 5] * qdd
 
 
 # ------------------------------------------------------------------ CRBA + Cholesky alternative
