@@ -72,7 +72,7 @@ _UU = 73  # u = tau - S^T pA
 _A = 74  # spatial acceleration (ABA pass 3)
 _S = 80  # joint motion subspace in world axes (ABA)
 #: Columns of the per-body part of the work buffer; :func:`make_work` appends ``n + 1`` more
-#: for :func:`fd_crba_into` (M and the bias).
+#: (M of :func:`fd_crba_into` in the first ``n``; the last one is spare).
 WORK_COLS = 86
 
 
@@ -934,8 +934,9 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
 def fd_crba_into(rb, q, qd, tau, qdd_out, work):
     """Forward dynamics by ``M = crba``, ``h = bias``, ``qdd = M^-1 (tau - h)`` (Cholesky).
 
-    Same result as :func:`aba_into` (to rounding); M and h live in the work buffer's last
-    ``n + 1`` columns. ``qdd_out`` must not alias ``tau``.
+    Same result as :func:`aba_into` (to rounding); M (and its Cholesky factor) lives in the
+    work buffer's columns ``WORK_COLS .. WORK_COLS + n``, h in ``qdd_out`` until it is
+    overwritten. ``qdd_out`` must not alias ``tau``.
     """
     n = q.shape[0]
     M = work[:, WORK_COLS : WORK_COLS + n]  # noqa: E203
