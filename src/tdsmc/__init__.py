@@ -23,6 +23,7 @@ from .controllers import (
     ProposedParams,
 )
 from .result import Result
+from .robots.loader import load_robot
 from .scenario import Scenario, ScenarioError, load_scenario, preflight
 from .sim import simulate, simulate_many
 
@@ -35,6 +36,7 @@ __all__ = [
     "Result",
     "Scenario",
     "ScenarioError",
+    "load_robot",
     "load_scenario",
     "preflight",
     "simulate",
