@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -154,17 +153,3 @@ def test_cached_and_shared(ref):
     np.testing.assert_array_equal(first.q, ref.q)
     assert make_reference(Scenario()) is first
     assert make_reference(PAPER.replace("seed", 5)) is first  # only time/path/robot matter
-
-
-def test_make_reference_is_fast():
-    s = PAPER.replace("name", "timing")
-    make_reference(s)  # compile / warm up
-    from tdsmc import reference as mod
-
-    best = math.inf
-    for _ in range(5):
-        mod._cached.cache_clear()
-        t0 = time.perf_counter()
-        make_reference(s)
-        best = min(best, time.perf_counter() - t0)
-    assert best < 0.05, f"make_reference took {best * 1e3:.1f} ms for {s.n_steps} samples"

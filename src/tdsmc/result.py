@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io as _io
-import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -11,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics as _m
-from .io import atomic_write_bytes
+from .io import atomic_write_bytes, dumps_strict, loads_strict
 
 
 def _has_missing(v) -> bool:
@@ -204,16 +203,25 @@ class Result:
             "internals": list(self.internals),
             "meta": self.meta,
         }
-        arrays["meta"] = np.array(json.dumps(meta))
+        arrays["meta"] = np.array(dumps_strict(meta, indent=None))
         buf = _io.BytesIO()
         np.savez(buf, **arrays)
         return atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path) -> Result:
-        """Read a file written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in ARRAY_FIELDS}
-            internals = {k: z[f"internal_{k}"] for k in meta.pop("internals")}
-        return cls(**arrays, internals=internals, **meta)
+        """Read a file written by :meth:`save`; anything else raises one ``ValueError`` naming
+        the file and what is wrong with it."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = loads_strict(str(z["meta"]))
+                arrays = {k: z[k] for k in ARRAY_FIELDS}
+                internals = {k: z[f"internal_{k}"] for k in meta.pop("internals")}
+            return cls(**arrays, internals=internals, **meta)
+        except OSError:
+            raise  # a missing or unreadable file: the OS's own message names it
+        except Exception as e:  # a truncated zip, a foreign .npz, a missing key, bad metadata
+            raise ValueError(
+                f"{path}: not a complete tdsmc result file ({type(e).__name__}: {e}); expected "
+                "a file written by Result.save"
+            ) from None
