@@ -264,7 +264,9 @@ def test_mjcf_file_matches_closed_form(tmp_path):
     robot = load_robot(path)
     cf = load_robot("fara_at2").closed_form
     assert robot.format == "mjcf" and robot.joint_names == ("joint1", "joint2", "joint3")
-    assert robot.ee_frame == "tool" and math.isinf(robot.effort_limit[0])
+    assert robot.ee_frame == "tool"
+    # the exported file carries the paper's torque limits (actuatorfrcrange)
+    np.testing.assert_array_equal(robot.effort_limit, [35.0, 55.0, 30.0])
     worst = 0.0
     for q, qd, tau in states(robot, 200, seed=61):
         tau = np.clip(tau, -30, 30)
