@@ -1,0 +1,389 @@
+"""Mutation testing of tdsmc: does the test suite notice when the code is wrong?
+
+A small AST-level mutator (mutmut does not fit the numba kernels: it rewrites functions through
+trampolines numba cannot compile). Each mutant changes ONE thing in one source file:
+
+* a comparison flipped: ``<`` <-> ``<=``, ``>`` <-> ``>=``, ``==`` <-> ``!=``, ``is`` <-> ``is not``,
+  ``in`` <-> ``not in``;
+* an arithmetic operator swapped: ``+`` <-> ``-``, ``*`` <-> ``/``, ``**`` -> ``*``, ``//`` -> ``/``,
+  ``%`` -> ``//`` (also in ``+=`` etc.);
+* ``and`` <-> ``or``; a unary ``-`` or ``not`` removed;
+* a number constant changed (``c`` -> ``c + 1``; floats ``c`` -> ``c * 1.5 + 0.25``); ``True`` <-> ``False``;
+* a branch removed: ``if cond:`` without ``else`` -> ``if False:``.
+
+Docstrings, other strings, annotations, f-strings and the arguments of ``raise`` are not
+mutated; a line ending in ``# pragma: no mutate`` is skipped. The mutated module (``ast.unparse``
+of the whole file) is written into a temporary copy of ``src/``, and the file's targeted tests
+run against it in a forked child of a process that has already imported numpy, scipy, numba
+(with ``NUMBA_DISABLE_JIT=1``: pure Python, no compilation per mutant), pydantic and pytest.
+A mutant is *killed* when a test fails or errors, or when it runs longer than the time limit
+(``--timeout``, default 5x the unmutated run; reported separately as "timeout"). The
+unmutated file, unparsed the same way, must pass first (else the run stops).
+
+Usage (from the repository root)::
+
+    python scripts/mutate.py                       # every target of TARGETS
+    python scripts/mutate.py src/tdsmc/metrics.py  # one file, its tests from TARGETS
+    python scripts/mutate.py src/tdsmc/metrics.py --tests tests/test_metrics_pinned.py
+    python scripts/mutate.py --budget 3600 --json mutants.json   # stop after an hour
+
+It prints one line per surviving mutant (file:line, the change, the mutated line) and a score
+per file; ``--json`` writes every mutant with its outcome. Record the results in
+docs/reliability.md ("Mutation testing").
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import json
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: source file -> the tests that should notice a change in it (kept fast: no slow marks)
+_CTRL_TESTS = ["tests/test_controllers.py", "tests/test_baselines.py", "tests/test_proposed.py"]
+TARGETS: dict[str, list[str]] = {
+    "src/tdsmc/metrics.py": ["tests/test_metrics_pinned.py"],
+    "src/tdsmc/verdicts.py": ["tests/test_verdicts.py"],
+    "src/tdsmc/fixedtime.py": ["tests/test_fixedtime.py"],
+    "src/tdsmc/plant.py": ["tests/test_robot.py", "tests/test_sim.py", "tests/test_crosscheck.py"],
+    "src/tdsmc/controllers/common.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/base.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/ctc.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/ntsmc.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/nftsmc.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
+    "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
+}
+
+_CMP = {
+    ast.Lt: ast.LtE,
+    ast.LtE: ast.Lt,
+    ast.Gt: ast.GtE,
+    ast.GtE: ast.Gt,
+    ast.Eq: ast.NotEq,
+    ast.NotEq: ast.Eq,
+    ast.Is: ast.IsNot,
+    ast.IsNot: ast.Is,
+    ast.In: ast.NotIn,
+    ast.NotIn: ast.In,
+}
+_BIN = {
+    ast.Add: ast.Sub,
+    ast.Sub: ast.Add,
+    ast.Mult: ast.Div,
+    ast.Div: ast.Mult,
+    ast.Pow: ast.Mult,
+    ast.FloorDiv: ast.Div,
+    ast.Mod: ast.FloorDiv,
+}
+_SYM = {
+    ast.Lt: "<",
+    ast.LtE: "<=",
+    ast.Gt: ">",
+    ast.GtE: ">=",
+    ast.Eq: "==",
+    ast.NotEq: "!=",
+    ast.Is: "is",
+    ast.IsNot: "is not",
+    ast.In: "in",
+    ast.NotIn: "not in",
+    ast.Add: "+",
+    ast.Sub: "-",
+    ast.Mult: "*",
+    ast.Div: "/",
+    ast.Pow: "**",
+    ast.FloorDiv: "//",
+    ast.Mod: "%",
+    ast.And: "and",
+    ast.Or: "or",
+}
+
+
+def _skipped_nodes(tree: ast.AST) -> set[int]:
+    """ids of nodes never mutated: docstrings, annotations, f-strings, raise arguments."""
+    skip: set[int] = set()
+
+    def mark(node):
+        for sub in ast.walk(node):
+            skip.add(id(sub))
+
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for a in node.args.args + node.args.kwonlyargs + node.args.posonlyargs:
+                if a.annotation is not None:
+                    mark(a.annotation)
+            if node.returns is not None:
+                mark(node.returns)
+        if isinstance(node, ast.AnnAssign):
+            mark(node.annotation)
+        if isinstance(node, (ast.JoinedStr, ast.Raise, ast.Assert)):
+            mark(node)
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("ValueError", "TypeError"):
+            mark(node)
+    return skip
+
+
+def _sites(tree: ast.AST, lines: list[str]):
+    """Every (node index in ast.walk order, kind, description) mutation site."""
+    skip = _skipped_nodes(tree)
+    out = []
+    for k, node in enumerate(ast.walk(tree)):
+        if id(node) in skip:
+            continue
+        ln = getattr(node, "lineno", None)
+        if ln is not None and lines[ln - 1].rstrip().endswith("# pragma: no mutate"):
+            continue
+        if isinstance(node, ast.Compare):
+            for j, op in enumerate(node.ops):
+                if type(op) in _CMP:
+                    out.append((k, ("cmp", j), f"{_SYM[type(op)]} -> {_SYM[_CMP[type(op)]]}"))
+        elif isinstance(node, (ast.BinOp, ast.AugAssign)):
+            if type(node.op) in _BIN:
+                out.append((k, ("bin",), f"{_SYM[type(node.op)]} -> {_SYM[_BIN[type(node.op)]]}"))
+        elif isinstance(node, ast.BoolOp):
+            out.append((k, ("bool",), "and -> or" if isinstance(node.op, ast.And) else "or -> and"))
+        elif isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.Not)):
+            out.append((k, ("unary",), "drop unary " + ("-" if isinstance(node.op, ast.USub) else "not")))
+        elif isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool):
+                out.append((k, ("const",), f"{v} -> {not v}"))
+            elif isinstance(v, (int, float)):
+                out.append((k, ("const",), f"{v!r} -> {_new_const(v)!r}"))
+        elif isinstance(node, ast.If) and not node.orelse:
+            out.append((k, ("if",), "branch removed (if False)"))
+    return out
+
+
+def _new_const(v):
+    return v + 1 if isinstance(v, int) else v * 1.5 + 0.25
+
+
+def _is_docstring_parent(tree):
+    """Constants that are docstrings (first statement string of a module/class/function)."""
+    ids = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            b = node.body
+            if b and isinstance(b[0], ast.Expr) and isinstance(b[0].value, ast.Constant):
+                ids.add(id(b[0].value))
+    return ids
+
+
+class _Apply(ast.NodeTransformer):
+    def __init__(self, index, kind):
+        self.index, self.kind = index, kind
+
+    def mutate(self, tree):
+        nodes = list(ast.walk(tree))
+        node = nodes[self.index]
+        kind = self.kind
+        if kind[0] == "cmp":
+            node.ops[kind[1]] = _CMP[type(node.ops[kind[1]])]()
+        elif kind[0] == "bin":
+            node.op = _BIN[type(node.op)]()
+        elif kind[0] == "bool":
+            node.op = ast.Or() if isinstance(node.op, ast.And) else ast.And()
+        elif kind[0] == "unary":
+            # replace the UnaryOp by its operand in its parent
+            for parent in nodes:
+                for fname, value in ast.iter_fields(parent):
+                    if value is node:
+                        setattr(parent, fname, node.operand)
+                        return tree
+                    if isinstance(value, list):
+                        for i, item in enumerate(value):
+                            if item is node:
+                                value[i] = node.operand
+                                return tree
+        elif kind[0] == "const":
+            v = node.value
+            node.value = (not v) if isinstance(v, bool) else _new_const(v)
+        elif kind[0] == "if":
+            node.test = ast.Constant(value=False)
+        return tree
+
+
+def _run_tests_in_child(src_root: Path, tests: list[str], timeout: float) -> tuple[str, float]:
+    """Fork; in the child import tdsmc from ``src_root`` and run pytest. (outcome, seconds)."""
+    t0 = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:  # child
+        try:
+            os.setpgid(0, 0)
+            os.chdir(src_root.parent)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            sys.path.insert(0, str(src_root))
+            import pytest
+
+            rc = pytest.main(
+                ["-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider", "-m", "not slow"]
+                + tests
+            )
+            os._exit(int(rc))
+        except BaseException:  # noqa: BLE001
+            os._exit(99)
+    deadline = t0 + timeout
+    while True:
+        wpid, status = os.waitpid(pid, os.WNOHANG)
+        if wpid:
+            break
+        if time.perf_counter() > deadline:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.waitpid(pid, 0)
+            return "timeout", time.perf_counter() - t0
+        time.sleep(0.05)
+    secs = time.perf_counter() - t0
+    rc = os.waitstatus_to_exitcode(status)
+    if rc == 0:
+        return "survived", secs
+    if rc in (1, 99) or rc < 0:
+        return "killed", secs
+    return f"error(rc={rc})", secs
+
+
+def mutate_file(
+    rel: str, tests: list[str], budget_end: float, timeout_factor: float, log, sample=None, seed=0
+):
+    path = ROOT / rel
+    text = path.read_text()
+    lines = text.splitlines()
+    tree = ast.parse(text)
+    docs = _is_docstring_parent(tree)
+    walk = list(ast.walk(tree))
+    sites = [s for s in _sites(tree, lines) if id(walk[s[0]]) not in docs]
+    sites.sort(key=lambda s: (getattr(walk[s[0]], "lineno", 0), s[0]))
+    if sample is not None and sample < len(sites):
+        import random
+
+        rng = random.Random(f"{seed}:{rel}")
+        sites = sorted(rng.sample(sites, sample), key=lambda s: (getattr(walk[s[0]], "lineno", 0), s[0]))
+    results = []
+    with tempfile.TemporaryDirectory(prefix="tdsmc-mutate-") as tmp:
+        # a snapshot of the repository (sources AND tests), so that edits made while a long
+        # run goes on do not mix into it
+        repo = Path(tmp) / "repo"
+        shutil.copytree(
+            ROOT,
+            repo,
+            ignore=shutil.ignore_patterns(
+                ".git", "__pycache__", ".hypothesis", ".pytest_cache", ".ruff_cache", "tdsmc-reproduce*"
+            ),
+        )
+        src_root = repo / "src"
+        target = repo / rel
+        # baseline: the unmutated file through the same unparse
+        target.write_text(ast.unparse(tree) + "\n")
+        outcome, base = _run_tests_in_child(src_root, tests, 3600)
+        if outcome != "survived":
+            log(f"{rel}: the unmutated file FAILS its tests ({outcome}); skipped")
+            return [{"file": rel, "line": 0, "change": "baseline", "outcome": "baseline-fails"}]
+        timeout = max(10.0, timeout_factor * base)
+        log(f"{rel}: {len(sites)} mutants{' (a random sample)' if sample else ''}, tests {' '.join(tests)} ({base:.1f} s each)")
+        for idx, kind, desc in sites:
+            if time.time() > budget_end:
+                results.append({"file": rel, "line": 0, "change": desc, "outcome": "not run"})
+                continue
+            mtree = _Apply(idx, kind).mutate(copy.deepcopy(tree))
+            node = list(ast.walk(tree))[idx]
+            ln = getattr(node, "lineno", 0)
+            try:
+                code = ast.unparse(ast.fix_missing_locations(mtree))
+                compile(code, rel, "exec")
+            except (SyntaxError, ValueError) as exc:
+                results.append({"file": rel, "line": ln, "change": desc, "outcome": f"invalid ({exc})"})
+                continue
+            target.write_text(code + "\n")
+            outcome, secs = _run_tests_in_child(src_root, tests, timeout)
+            rec = {
+                "file": rel,
+                "line": ln,
+                "change": desc,
+                "source": lines[ln - 1].strip() if ln else "",
+                "outcome": outcome,
+                "seconds": round(secs, 2),
+            }
+            results.append(rec)
+            if outcome == "survived":
+                log(f"  SURVIVED {rel}:{ln}: {desc}    | {rec['source']}")
+        target.write_text(text)
+    return results
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("files", nargs="*", help="source files (default: every target)")
+    ap.add_argument("--tests", nargs="+", help="tests to run (default: TARGETS[file])")
+    ap.add_argument("--budget", type=float, default=math_inf(), help="seconds for the whole run")
+    ap.add_argument("--timeout-factor", type=float, default=5.0)
+    ap.add_argument(
+        "--sample", type=int, help="run a random sample of this many mutants per file (seeded)"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="seed of --sample")
+    ap.add_argument("--json", type=Path, help="write every mutant and its outcome here")
+    args = ap.parse_args(argv)
+    os.chdir(ROOT)
+    files = args.files or list(TARGETS)
+    os.environ["NUMBA_DISABLE_JIT"] = "1"
+    # import the heavy dependencies once; every forked child shares them
+    import numba  # noqa: F401
+    import numpy  # noqa: F401
+    import pydantic  # noqa: F401
+    import pytest  # noqa: F401
+    import scipy.integrate  # noqa: F401
+
+    def log(msg):
+        print(msg, flush=True)
+
+    budget_end = time.time() + args.budget
+    allres = []
+    for f in files:
+        rel = Path(f).resolve().relative_to(ROOT).as_posix() if Path(f).exists() else f
+        tests = args.tests or TARGETS.get(rel)
+        if not tests:
+            log(f"{rel}: no tests given and not in TARGETS; skipped")
+            continue
+        res = mutate_file(
+            rel, tests, budget_end, args.timeout_factor, log, args.sample, args.seed
+        )
+        allres += res
+        _print_score(rel, res, log)
+        if args.json:
+            args.json.write_text(json.dumps(allres, indent=1))
+    _print_score("TOTAL", allres, log)
+    return 0
+
+
+def _print_score(name, res, log):
+    run = [r for r in res if r["outcome"] in ("killed", "survived", "timeout")]
+    killed = sum(r["outcome"] in ("killed", "timeout") for r in run)
+    timeouts = sum(r["outcome"] == "timeout" for r in run)
+    other = len(res) - len(run)
+    score = 100.0 * killed / len(run) if run else float("nan")
+    log(
+        f"{name}: {killed}/{len(run)} killed ({score:.1f} %; {timeouts} by timeout), "
+        f"{len(run) - killed} survived, {other} not run/invalid"
+    )
+
+
+def math_inf():
+    return float("inf")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
