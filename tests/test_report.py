@@ -132,7 +132,10 @@ def test_summary_has_every_key_with_the_right_shapes(closed_form_run):
     assert set(SETTLING_KEYS) <= set(sb)
     assert sb["MT1"] == pytest.approx(2.67, abs=0.005)
     assert sb["MT2"] == pytest.approx(1.73, abs=0.005)
-    assert sb["MT3"] == pytest.approx(1.21, abs=0.01)
+    # MT3's bound is 1.2048 s: the paper prints 1.21 (test_fixedtime shows why); the bound is
+    # closed-form, so the only tolerance is the 4 digits quoted here, and 1.21 must NOT pass
+    assert sb["MT3"] == pytest.approx(1.2048, abs=5e-5)
+    assert abs(sb["MT3"] - 1.21) > 0.005
     assert sb["T_max"] == pytest.approx(sb["T_s"] + sb["T_r"] + sb["T_c"])
     assert sb["T_max"] == pytest.approx(5.21, abs=0.01)
     assert on_disk["settling_bounds_literal_s"]["T_r"] > sb["T_r"]  # lambda_max(M) > 0.4
@@ -140,10 +143,18 @@ def test_summary_has_every_key_with_the_right_shapes(closed_form_run):
     t = on_disk["timing_s"]
     for k in ("simulation_s", "analysis_s", "figures_s", "writing_s", "total_s"):
         assert t[k] >= 0
+    verdicts = {"agrees", "partly", "differs", "not tested"}
     assert on_disk["agreement"] and all(
-        set(a) == {"topic", "verdict", "text"} and a["verdict"] in {"agrees", "partly", "differs"}
+        set(a) == {"id", "topic", "claim", "evidence", "verdict", "text"}
+        and a["verdict"] in verdicts
         for a in on_disk["agreement"]
     )
+    by_id = on_disk["verdicts"]
+    assert list(by_id) == [a["id"] for a in on_disk["agreement"]]
+    assert {"scenario", "rmse_ordering", "saturation", "gamma", "energy", "chattering"} <= set(by_id)
+    # this short run is not the paper's experiment, and says so
+    assert by_id["scenario"]["verdict"] == "differs"
+    assert "time.duration_s = 2 (paper 20)" in by_id["scenario"]["text"]
 
 
 def test_summary_json_is_strict_json(closed_form_run):
@@ -199,6 +210,22 @@ def test_html_has_no_nan_looking_garbage(closed_form_run):
         text = text.replace(html_escape(d, quote=False), "")
     for bad in (r"\bnan\b", r"\binf\b", r"\bNone\b", r"\{[a-z_]+\}"):
         assert not re.search(bad, text, flags=re.IGNORECASE), bad
+
+
+def test_report_describes_the_scenario_it_ran(closed_form_run):
+    """The header is generated from the scenario (2 s here), not the paper's description."""
+    from tdsmc.verdicts import describe_scenario
+
+    out, summary = closed_form_run
+    html = (out / "report.html").read_text()
+    desc = describe_scenario(short_scenario())
+    assert summary["scenario_description"] == desc
+    assert "for 2 s at a 1 ms sampling time" in desc
+    assert html_escape(desc, quote=False) in html
+    # the paper's description, inherited, is not shown as this run's (only in the scenario.toml
+    # listed under Provenance)
+    assert "for 20 s at 1 ms" not in html.split('id="provenance"')[0]
+    assert "time.duration_s = 2 (paper 20)" in html
 
 
 def test_generated_agreement_text_uses_this_runs_numbers(closed_form_run):
