@@ -287,6 +287,101 @@ def test_step_reproduces_simulate_bit_for_bit(paper_runs, scenario, name):
         assert np.any(np.abs(r.tau_cmd[:200]) > tau_max)
 
 
+def _sign(x):
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+def _signed_pow(x, a):
+    return math.copysign(abs(x) ** a, x) if x != 0 else 0.0
+
+
+def _law_from_the_paper(name, p, e, ed, qdd_ref, M0, h0):
+    """NTSMC eqs. (58)-(61), NFTSMC eqs. (62)-(64) (with the factor h1 of ambiguity 10) and
+    computed torque, written out here from the equations (no tdsmc code), one joint at a time."""
+    n = len(e)
+    acc = []
+    for i in range(n):
+        if name == "ntsmc":
+            H, k1, k2, rho = p.vec("H", n)[i], p.vec("kappa1", n)[i], p.vec("kappa2", n)[i], p.zeta1 / p.zeta2
+            s = (1 + e[i] ** 2) ** rho * math.atan(e[i]) + H * _signed_pow(ed[i], rho)  # (58), (59)
+            Mi = (  # (61)
+                1 / (H * rho) * (1 + e[i] ** 2) ** (rho - 1) * _signed_pow(ed[i], 2 - rho)
+                * (1 + 2 * rho * e[i] * math.atan(e[i]))
+            )  # fmt: skip
+            acc.append(qdd_ref[i] - Mi - (k1 * _sign(s) + k2 * s))  # (60), before J0, V0, G0
+        elif name == "nftsmc":
+            K, T = p.vec("K", n)[i], p.vec("T", n)[i]
+            k1, k2, h1, h2 = p.vec("kappa1", n)[i], p.vec("kappa2", n)[i], p.h1, p.h2
+            s = e[i] + K * _signed_pow(e[i], h1) + T * _signed_pow(ed[i], h2)  # (62)
+            Pi = _signed_pow(ed[i], 2 - h2) / (h2 * T) * (1 + K * h1 * abs(e[i]) ** (h1 - 1))  # (64)
+            acc.append(qdd_ref[i] - Pi - (k1 * _sign(s) + k2 * s))  # (63)
+        else:  # ctc
+            acc.append(qdd_ref[i] - p.vec("Kp", n)[i] * e[i] - p.vec("Kd", n)[i] * ed[i])
+    return np.asarray(M0) @ np.asarray(acc) + np.asarray(h0)
+
+
+_PLAIN_PYTHON_STEPS = """
+import sys, numpy as np
+from tdsmc.controllers import resolve
+d = np.load(sys.argv[1])
+ctrl = resolve(sys.argv[2])
+state = ctrl.init(3)
+out = []
+for k in range(d["q"].shape[0]):
+    kw = {"M0": d["M0"][k], "h0": d["h0"][k]} if ctrl.uses_model else {}
+    tau, state = ctrl.step(state, float(d["t"][k]), d["q"][k], d["qd"][k],
+                           (d["q_ref"][k], d["qd_ref"][k], d["qdd_ref"][k]),
+                           sample_time=float(d["K"]), tau_max=d["tau_max"], **kw)
+    out.append(tau)
+np.save(sys.argv[3], np.array(out))
+"""
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_step_matches_an_independent_implementation(paper_runs, scenario, name, tmp_path):
+    """The compiled loop's commanded torques over the first 200 samples (the saturated start
+    included) against code that is not the compiled kernel: for NTSMC, NFTSMC and CTC the laws
+    written out above from the paper's equations; for the stateful laws (proposed: TDE,
+    auxiliary system; GNTSMC: super-twisting integral) the same kernels run as plain Python
+    (NUMBA_DISABLE_JIT=1, another process), which catches what compilation changes. Tolerance
+    1e-12 of the torque's size: rounding only (pow/atan/sin through different libm paths)."""
+    import os
+    import subprocess
+    import sys
+
+    r = paper_runs[name]
+    ctrl = resolve(name)
+    n_k = 200
+    models = [_nominal_model(scenario, name, r.q[k], r.qd[k]) for k in range(n_k)]
+    if name in ("ntsmc", "nftsmc", "ctc"):
+        got = np.array(
+            [
+                _law_from_the_paper(
+                    name, ctrl, r.e[k], r.ed[k], r.qdd_ref[k], models[k][0], models[k][1]
+                )
+                for k in range(n_k)
+            ]
+        )
+    else:
+        data = tmp_path / "in.npz"
+        np.savez(
+            data,
+            t=r.t[:n_k], q=r.q[:n_k], qd=r.qd[:n_k], q_ref=r.q_ref[:n_k], qd_ref=r.qd_ref[:n_k],
+            qdd_ref=r.qdd_ref[:n_k], M0=np.array([m[0] for m in models]),
+            h0=np.array([m[1] for m in models]), K=scenario.time.sample_time_s,
+            tau_max=scenario.tau_max_array(),
+        )  # fmt: skip
+        env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+        subprocess.run(
+            [sys.executable, "-c", _PLAIN_PYTHON_STEPS, str(data), name, str(tmp_path / "out.npy")],
+            env=env,
+            check=True,
+        )
+        got = np.load(tmp_path / "out.npy")
+    scale = np.abs(r.tau_cmd[:n_k]).max()
+    assert np.abs(got - r.tau_cmd[:n_k]).max() <= 1e-12 * scale
+
+
 def test_model_based_step_needs_model():
     with pytest.raises(ValueError, match="M0 and h0"):
         NTSMCParams().step(NTSMCParams().init(1), 0.0, [0.1], [0.0], ([0.0], [0.0], [0.0]))
@@ -403,6 +498,17 @@ def test_proposed_reaching_time_does_not_depend_much_on_initial_error():
 # ------------------------------------------------------------------------------------------
 
 
+#: RMSE (rad, 2-20 s, closed-form plant, 2 substeps) measured at this commit, joints 1-3
+MEASURED_RMSE = {
+    "proposed": (3.597e-8, 1.056e-7, 8.385e-8),
+    "gntsmc": (1.675e-6, 6.248e-6, 6.808e-5),
+    "nftsmc": (4.064e-5, 4.794e-5, 2.674e-4),
+    "ntsmc": (4.040e-5, 5.065e-5, 2.750e-4),
+    "ctc": (2.246e-3, 4.509e-3, 1.232e-2),
+}
+RMSE_REL = 0.1
+
+
 @pytest.mark.parametrize("name", ALL)
 def test_paper_scenario_runs_to_a_bounded_result(paper_runs, scenario, name):
     r = paper_runs[name]
@@ -415,9 +521,13 @@ def test_paper_scenario_runs_to_a_bounded_result(paper_runs, scenario, name):
     assert np.array_equal(r.tau_applied, np.clip(r.tau_cmd, -tau_max, tau_max))
     rmse = r.rmse
     assert np.isfinite(rmse).all()
-    # CTC is our own yardstick (exact rigid-body model + PD, friction and disturbance unknown),
-    # not one of the paper's laws; it tracks to ~1e-2 (measured 2.2e-3, 4.5e-3, 1.2e-2).
-    assert np.all(rmse < (5e-2 if name == "ctc" else 1e-2))
+    # Regression pin of the RMSE (2-20 s) per joint, within RMSE_REL of the values measured at
+    # this commit. The margin comes from the measured variability of these numbers under
+    # changes that do not change the method: RK4 substeps 2 -> 4 moves them by at most 1.8 %
+    # (GNTSMC joint 2; proposed 0.9 %, NTSMC 1.1 %), the MuJoCo plant instead of the closed
+    # form by at most 3.3 % (GNTSMC joint 2), plain Python vs compiled by < 1e-12. RMSE_REL is
+    # 3x the largest of these. CTC is our own yardstick (exact rigid-body model + PD).
+    np.testing.assert_allclose(rmse, MEASURED_RMSE[name], rtol=RMSE_REL)
 
 
 # The following are the paper's own qualitative claims (section 4, Table 2, Figures 5, 8, 10),
@@ -434,8 +544,12 @@ def test_paper_scenario_runs_to_a_bounded_result(paper_runs, scenario, name):
 
 
 def test_paper_claim_proposed_accuracy(paper_runs):
-    """Table 2: the proposed law's RMSE (2..20 s) is 1e-7..1e-8 rad on every joint."""
-    assert np.all(paper_runs["proposed"].rmse < 1e-6)
+    """Table 2: the proposed law's RMSE (2..20 s) is 3.822e-8, 1.065e-7, 9.174e-8 rad. Ours is
+    within 9 % of it on every joint; asserted within RMSE_REL (10 %, the measured variability
+    times 3, see above) of the paper's own numbers, so a 10-30x regression cannot hide."""
+    np.testing.assert_allclose(
+        paper_runs["proposed"].rmse, (3.822e-8, 1.065e-7, 9.174e-8), rtol=RMSE_REL
+    )
 
 
 @pytest.mark.parametrize("baseline", ["ntsmc", "nftsmc", "gntsmc"])

@@ -402,6 +402,48 @@ def test_t_s_bounds_every_joint(joints, l5, l6, a2, r2):
 # --------------------------------------------------------------------------------------------
 
 nonneg_vec = st.lists(st.floats(0.0, 1e3), min_size=1, max_size=8)
+BIG = 1e15  # a gain so large that its term of a two-term bound vanishes (relative 1e-15)
+
+
+def lemma3_factors(bound, l_hi, l_lo, n, **kw):
+    """The Lemma-3 factors c_hi, c_lo that tdsmc's two-term bound (T_c of eq. 45 or T_r of eq.
+    57) uses, recovered from the function itself: it is Lemma 1 with p1 = c_hi m_hi and
+    p2 = c_lo m_lo, so with one gain huge the other term alone remains."""
+    w_hi, w_lo = 0.5 * (l_hi + 1.0), 0.5 * (l_lo + 1.0)
+    t_hi = bound([1.0] * n, [BIG] * n, l_hi, l_lo, n=n, **kw)  # = 1/(c_hi (w_hi - 1))
+    t_lo = bound([BIG] * n, [1.0] * n, l_hi, l_lo, n=n, **kw)  # = 1/(c_lo (1 - w_lo))
+    return w_hi, w_lo, 1.0 / (t_hi * (w_hi - 1.0)), 1.0 / (t_lo * (1.0 - w_lo))
+
+
+@PROPS
+@given(nonneg_vec, st.floats(1.05, 3.0), st.floats(0.55, 0.95))
+def test_lemma3_factors_of_t_c_are_valid_and_tight(x, l3, l4):
+    """eq. (44) via Lemma 3: with x_i = gamma_i^2 and V1 = sum(x)/2, tdsmc's T_c must use
+    m3_bar = c3 m3 with sum x_i^w3 >= c3 V1^w3 (the first inequality, theta = w3 > 1: c3 =
+    n^(1-w3) 2^w3) and m4_bar = c4 m4 with sum x_i^w4 >= c4 V1^w4 (the second, theta = w4 < 1:
+    c4 = 2^w4), for every x, and no larger (equality at equal x_i, resp. one nonzero x_i)."""
+    x = np.array(x)
+    n = x.size
+    w3, w4, c3, c4 = lemma3_factors(t_c_bound, l3, l4, n)
+    V1 = 0.5 * x.sum()
+    assert np.sum(x**w3) >= c3 * V1**w3 * (1 - 1e-9)
+    assert np.sum(x**w4) >= c4 * V1**w4 * (1 - 1e-9)
+    ones = np.ones(n)
+    assert np.sum(ones**w3) == pytest.approx(c3 * (0.5 * n) ** w3, rel=1e-9)  # tight
+    e1 = np.zeros(n)
+    e1[0] = 1.0
+    assert np.sum(e1**w4) == pytest.approx(c4 * 0.5**w4, rel=1e-9)  # tight
+
+
+@PROPS
+@given(st.integers(1, 8), st.floats(1.05, 3.0), st.floats(0.55, 0.95), st.floats(0.1, 5.0))
+def test_lemma3_factors_of_t_r_are_those_of_t_c_over_jbar(n, l7, l8, jbar):
+    """eq. (57) is eq. (45) with the gains divided by lambda_max(J_bar): same Lemma-3 factors."""
+    w7, w8, c7, c8 = lemma3_factors(t_r_bound, l7, l8, n, jbar_max=jbar)
+    _, _, c3, c4 = lemma3_factors(t_c_bound, l7, l8, n)
+    assert c7 * jbar == pytest.approx(c3, rel=1e-9)
+    assert c8 * jbar == pytest.approx(c4, rel=1e-9)
+    assert c3 == pytest.approx(n ** (1 - w7) * 2**w7, rel=1e-9)
 
 
 @PROPS

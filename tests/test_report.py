@@ -321,7 +321,11 @@ def test_cli_reproduce_both_plants(tmp_path):
         assert summary["status"][c] == {"closed-form": "ok", "mujoco": "ok"}
         cmp = summary["plant_comparison"][c]
         assert len(cmp["rmse_ratio_mujoco_over_closed_form"]) == 3
-        assert max(cmp["max_abs_dq_rad"]) < 1e-2  # the two plants agree
+        # the two plants agree: measured max |q_cf - q_mj| 1.9e-4 rad on the 20 s paper run
+        # (its start, the largest errors, is in this 2 s run too); 1e-3 leaves a factor 5
+        assert max(cmp["max_abs_dq_rad"]) < 1e-3
+        ratio = cmp["rmse_ratio_mujoco_over_closed_form"]
+        assert all(0.9 < x < 1.1 for x in ratio), ratio  # measured within 3.3 % (20 s run)
     for f in ("figures/figureA1_plants.png", "figures/figureA1_plants.pdf",
               "tables/table2_rmse_mujoco.csv", "tables/plant_comparison.csv"):  # fmt: skip
         assert (out / f).stat().st_size > 0, f
