@@ -42,6 +42,8 @@ def test_helpers():
     assert V.printed_match(1.2048, 1.21) == (True, False)
     assert V.printed_match(1.19, 1.21) == (False, False)
     assert V.printed_match(1.22, 1.21) == (True, False)  # exactly one unit away still agrees
+    assert V.printed_match(1.2201, 1.21) == (False, False)
+    assert V.printed_match(1.2209, 1.22, digits=3) == (True, False)
     assert V.ordering_violations({"a": 3.0, "b": 2.0, "c": 1.0}, ("a", "b", "c")) == []
     assert V.ordering_violations({"a": 2.0, "b": 2.0, "c": 1.0}, ("a", "b", "c")) == [
         ("a", "b", 2.0, 2.0)
@@ -205,7 +207,7 @@ def test_rmse_ordering_flips_and_resolution_text():
     r = V.rmse_ordering_verdict(swapped, PAPER_RMSE, {"ntsmc": [0.001], "nftsmc": [0.002]})
     assert "the larger violations are resolved" in r["text"]
     big = {c: list(v) for c, v in paper.items()}
-    big["nftsmc"][2] = big["ntsmc"][2] * 1.5
+    big["nftsmc"][2] = big["ntsmc"][2] * 1.2
     assert "below 10%" not in V.rmse_ordering_verdict(big, PAPER_RMSE)["text"]
     allbad = {c: list(v) for c, v in paper.items()}
     allbad["proposed"] = [1.0, 1.0, 1.0]
@@ -219,7 +221,9 @@ def test_rmse_gaps_flips():
     far = per([10.0, 1.0, 1.0], [1.0] * 3, [0.2, 1.0, 1.0], [1.0, 1.0, 3.5])
     r = V.rmse_gaps_verdict(far, 0.002, {"g_form": "cubic"})
     assert r["verdict"] == "partly"
-    assert r["text"].startswith("Largest gaps ours/paper: NTSMC joint 1: 10; GNTSMC joint 1: 0.2")
+    assert r["text"].startswith(
+        "Largest gaps ours/paper: NTSMC joint 1: 10; GNTSMC joint 1: 0.2; Proposed joint 3: 3.5. "
+    )
     assert "sampled at 2 ms" in r["text"] and "1 ms" not in r["text"]
     assert "GNTSMC is more accurate than printed (joint 1 5×)" in r["text"]
     assert "g_form=cubic" in r["text"]
@@ -279,7 +283,7 @@ def test_saturation_flips():
     r = V.saturation_verdict(late, 0.002, 2.0)
     assert r["verdict"] == "differs"
     assert "NTSMC (joint(s) 2, from 14.000 s)" in r["text"]
-    assert "NFTSMC (joint(s) 1, from 2.100 s)" in r["text"]
+    assert "NFTSMC (joint(s) 1, from 2.000 s)" in r["text"]  # saturated across 2 s
     assert "NTSMC 102/6/0 ms" in r["text"]  # intervals counted with the 2 ms sample
 
 
@@ -288,10 +292,10 @@ def test_gamma_flips():
     r = f(0.0, [], [], [], math.nan, 2.0)
     assert r["verdict"] == "not tested"
     r = f(10.0, [(0.0, 0.4)], [1e-3, 2e-3, 1e-3], [1e-3] * 3, 0.02, 2.0)
-    assert r["verdict"] == "agrees" and "0.02% of its peak" in r["text"]
+    assert r["verdict"] == "agrees" and "0.02 % of its peak" in r["text"]
     assert "from 0.000 to 0.400 s" in r["text"]
     r = f(10.0, [(0.0, 0.4)], [0.5, 0.1, 0.1], [1e-3] * 3, 0.02, 2.0)
-    assert r["verdict"] == "partly" and "5.00% of its peak" in r["text"]
+    assert r["verdict"] == "partly" and "5 % of its peak" in r["text"]
     assert f(10.0, [(0.0, 0.4)], [0.1], [1e-3], 0.02, 2.0)["verdict"] == "partly"  # exactly 1 %
     r = f(10.0, [(0.0, 0.4), (13.0, 13.1)], [1e-3], [1e-3], 0.02, 2.0)
     assert r["verdict"] == "differs" and "still active after 2 s" in r["text"]
@@ -326,3 +330,44 @@ def test_mujoco_flips():
     assert r["verdict"] == "partly"
     assert "joint 3 (GNTSMC and NFTSMC swap places; they differ by 50 %" in r["text"]
     assert "max |q_cf − q_mj| = 0.002 rad" in r["text"]
+
+
+def test_more_edges():
+    """Boundaries and degenerate inputs a verdict must survive (each kills a mutant)."""
+    # T_max: terms agree, the sum does not, and the paper's T_max is not the sum of its terms
+    sb = {"T_s": 0.9712, "T_r": 1.2813, "T_c": 2.9621, "T_max": 5.3}
+    paper = dict(PAPER_BOUNDS, T_max=5.3 + 0.09)
+    r = V.tmax_verdict(sb, {"T_r": 2, "T_max": 6}, {"J_bar_max": 0.4, "max": 0.6}, paper)
+    assert r["verdict"] == "agrees" and "adds the rounded terms" not in r["text"]
+    # chattering: 4x is "far more" (criterion 3x)
+    four = per([4.0] * 3, [4.0] * 3, [1.0] * 3, [1.0] * 3)
+    assert V.chattering_verdict(four, 50.0)["verdict"] == "agrees"
+    # RMSE ordering with a zero RMSE: no division by zero, the percentage is n/a
+    z = {c: list(v) for c, v in PAPER_RMSE.items()}
+    z["ntsmc"][0] = 0.0
+    r = V.rmse_ordering_verdict(z, PAPER_RMSE)
+    assert r["verdict"] == "partly" and "NFTSMC n/a % higher" in r["text"]
+    # measured resolution exactly equal to the violation: not resolved
+    sw = {c: list(v) for c, v in PAPER_RMSE.items()}
+    va, vb = sw["ntsmc"][2], sw["ntsmc"][2] * 1.01
+    sw["nftsmc"][2] = vb
+    rel = abs((vb / va - 1) * 100) / 100
+    r = V.rmse_ordering_verdict(sw, PAPER_RMSE, {"ntsmc": [rel]})
+    assert "not resolved" in r["text"]
+    r = V.rmse_ordering_verdict(sw, PAPER_RMSE, {"gntsmc": [0.5]})  # not involved: no figure
+    assert "Numerical resolution" not in r["text"] and "docs/substeps.md" not in r["text"]
+    # gaps: a zero ratio is not a gap (no log of 0)
+    zero = per([0.0, 1.0, 1.0], [1.0] * 3, [1.0] * 3, [1.0] * 3)
+    assert V.rmse_gaps_verdict(zero, 0.001)["verdict"] == "agrees"
+    # saturation: no controller at all
+    r = V.saturation_verdict({}, 0.001, 2.0)
+    assert r["verdict"] == "not tested" and "joints 1-0" in r["text"]
+    # gamma: active intervals but a zero peak is not a test of the claim
+    assert V.gamma_verdict(0.0, [(0.0, 0.1)], [0.0], [0.0], 0.0, 2.0)["verdict"] == "not tested"
+    assert V.gamma_verdict(math.nan, [(0.0, 0.1)], [0.0], [0.0], 0.0, 2.0)["verdict"] == "not tested"
+    # MuJoCo: a zero closed-form RMSE is skipped; a swap with small deviations is still partly
+    cf = per([4.0, 0.0, 4.0], [3.0] * 3, [2.0, 2.0, 2.9], [1.0] * 3)
+    mj = per([4.0, 0.0, 4.0], [3.0] * 3, [2.0, 2.0, 3.05], [1.0] * 3)
+    r = V.mujoco_verdict(cf, mj, 1e-9)
+    assert r["verdict"] == "partly" and "largest deviation 5.2 %" in r["text"]
+    assert "joint 3 (GNTSMC and NFTSMC swap places; they differ by 3.4 %" in r["text"]

@@ -624,7 +624,9 @@ def saturation_verdict(sat, sample_time_s: float, transient_end_s: float):
             )
             lj = [i for i, iv in enumerate(ivs) if any(b > transient_end_s for a, b in iv)]
             if lj:
-                first_late = min(a if a > transient_end_s else b for i in lj for a, b in ivs[i] if b > transient_end_s)
+                first_late = min(
+                    max(a, transient_end_s) for i in lj for a, b in ivs[i] if b > transient_end_s
+                )
                 late.append(f"{LABELS[c]} (joint(s) {joints(lj)}, from {first_late:.3f} s)")
         else:
             segs.append(f"{LABELS[c]} never")
@@ -689,7 +691,7 @@ def gamma_verdict(
         + "/".join(f"{v:.2g}" for v in residual)
         + f" rad/s (joints 1-{n}; K·ξ̄/J̄ = "
         + "/".join(f"{v:.2g}" for v in residual_scale)
-        + f" rad/s, the limit cycle of the ξ̄ sign(γ) term under a 1-sample update), {share:.2%} of its peak."
+        + f" rad/s, the limit cycle of the ξ̄ sign(γ) term under a 1-sample update), {share * 100:.2g} % of its peak."
     )
     if active[-1][1] > transient_end_s:
         return verdict(
@@ -715,7 +717,7 @@ def gamma_verdict(
         claim,
         ev,
         "partly",
-        f"γ returns to a residual of {share:.2%} of its peak, visible at the scale of Figure 5 "
+        f"γ returns to a residual of {share * 100:.2g} % of its peak, visible at the scale of Figure 5 "
         f"(criterion: below {GAMMA_PLOT_SCALE:.0%}).",
     )
 
