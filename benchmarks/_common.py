@@ -7,6 +7,7 @@ is the figure least disturbed by other processes, the median says how typical it
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import statistics
@@ -79,3 +80,43 @@ def best_median(ts: list[float]) -> tuple[float, float]:
 
 def verdict(ok: bool) -> str:
     return "meets target" if ok else "MISSES target"
+
+
+#: where each benchmark writes its figures as JSON (read by scripts/readme_numbers.py)
+RESULTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+
+
+def add_json_argument(ap, name: str) -> None:
+    """``--json PATH`` (default benchmarks/results/<name>.json) and ``--no-json``."""
+    ap.add_argument(
+        "--json",
+        default=os.path.join(RESULTS_DIR, f"{name}.json"),
+        help="write the figures here as JSON (default: %(default)s)",
+    )
+    ap.add_argument("--no-json", action="store_true", help="do not write the JSON file")
+
+
+def write_json(args, name: str, figures: dict) -> None:
+    """The figures with the machine they were measured on, written atomically (strict JSON)."""
+    if getattr(args, "no_json", False):
+        return
+    try:
+        load = list(os.getloadavg())
+    except OSError:  # pragma: no cover
+        load = None
+    payload = {
+        "benchmark": name,
+        "machine": machine_lines(),
+        "cpu": cpu_model(),
+        "logical_cpus": os.cpu_count(),
+        "load_1_5_15_min_at_end": load,
+        "unix_time": time.time(),
+        "figures": figures,
+    }
+    path = args.json
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as f:
+        f.write(json.dumps(payload, indent=1, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    print(f"figures written to {path}")

@@ -21,7 +21,7 @@ import argparse
 
 import numpy as np
 
-from _common import best_median, print_header, repeat, verdict
+from _common import add_json_argument, best_median, print_header, repeat, verdict, write_json
 
 TARGET_RUN_S = 0.050
 TARGET_RATIO = 4.0
@@ -52,6 +52,7 @@ def mujoco_loop():
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15, help="timed runs per figure")
+    add_json_argument(ap, "bench_loop")
     args = ap.parse_args()
 
     from tdsmc.scenario import Scenario
@@ -60,6 +61,7 @@ def main() -> None:
     print_header("bench_loop: 20 s paper scenario, closed-form plant, 2 substeps")
     sc = Scenario()
     ours = {}
+    medians = {}
     print(f"{'controller':10s} {'simulate best':>14s} {'median':>9s} {'loop only best':>15s}"
           f" {'per step':>9s}  target <= {TARGET_RUN_S * 1e3:.0f} ms")  # fmt: skip
     for name in ("proposed", "ntsmc", "nftsmc", "gntsmc", "ctc"):
@@ -72,6 +74,7 @@ def main() -> None:
         best, med = best_median(ts)
         loop_best = min(inner[2:])
         ours[name] = best
+        medians[name] = med
         tag = verdict(best <= TARGET_RUN_S) if name != "ctc" else "(not a paper controller)"
         print(f"{name:10s} {best * 1e3:11.2f} ms {med * 1e3:6.2f} ms {loop_best * 1e3:12.2f} ms"
               f" {best / sc.n_steps * 1e6:6.2f} us  {tag}")  # fmt: skip
@@ -104,6 +107,14 @@ def main() -> None:
     first = min(firsts)
     print(f"\nfirst run of a scenario (computes its reference and disturbance table), proposed:"
           f" {first * 1e3:.1f} ms, ratio {mj_best / first:.2f}x")  # fmt: skip
+    write_json(args, "bench_loop", {
+        "run_best_s": ours,
+        "run_median_s": medians,
+        "n_steps": sc.n_steps,
+        "mujoco_loop_best_s": mj_best,
+        "mujoco_loop_median_s": mj_med,
+        "first_run_proposed_s": first,
+    })  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import sys
 import tempfile
 import time
 
-from _common import print_header
+from _common import add_json_argument, print_header, write_json
 
 TARGET_COLD_S = 90.0
 TARGET_WARM_S = 20.0
@@ -34,6 +34,11 @@ def run(out, env):
 
 
 def main() -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_json_argument(ap, "bench_reproduce")
+    args = ap.parse_args()
     print_header("bench_reproduce: tdsmc reproduce, both plants, every figure")
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, TDSMC_CACHE_DIR=os.path.join(tmp, "cache"), MPLBACKEND="Agg")
@@ -46,6 +51,7 @@ def main() -> None:
     print(f"warm (cache filled):      {best:6.1f} s (runs: {', '.join(f'{w:.1f}' for w in warm)})"
           f"   target <= {TARGET_WARM_S:.0f} s: "
           f"{'meets target' if best <= TARGET_WARM_S else 'MISSES target'}")  # fmt: skip
+    write_json(args, "bench_reproduce", {"cold_s": cold, "warm_best_s": best, "warm_s": warm})
 
 
 if __name__ == "__main__":

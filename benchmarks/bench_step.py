@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from _common import print_header, verdict
+from _common import add_json_argument, print_header, verdict, write_json
 
 TARGET_S = 5e-6
 
@@ -44,6 +44,7 @@ def fmt(ts: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=20000, help="timed calls per figure")
+    add_json_argument(ap, "bench_step")
     args = ap.parse_args()
 
     from tdsmc.controllers import resolve
@@ -66,8 +67,10 @@ def main() -> None:
           f"{TARGET_S * 1e6:.0f} us")  # fmt: skip
     print(f"{'controller':10s} {'make_step closure':>27s} {'params.step':>27s} "
           f"{'kernel alone':>27s}")  # fmt: skip
+    medians = {}
     for name in ("proposed", "ntsmc", "nftsmc", "gntsmc"):
-        bench_one(resolve(name), args.calls, K, tau_max, q, qd, r, M0, h0)
+        medians[name] = bench_one(resolve(name), args.calls, K, tau_max, q, qd, r, M0, h0)
+    write_json(args, "bench_step", {"median_s": medians})
 
 
 def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> None:
@@ -90,6 +93,11 @@ def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> None:
     ok = np.median(t_fast) <= TARGET_S and np.median(t_step) <= TARGET_S
     print(f"{ctrl.name:10s} {fmt(t_fast):>27s} {fmt(t_step):>27s} {fmt(t_kern):>27s}  "
           f"{verdict(ok)}")  # fmt: skip
+    return {
+        "make_step": float(np.median(t_fast)),
+        "params_step": float(np.median(t_step)),
+        "kernel": float(np.median(t_kern)),
+    }
 
 
 if __name__ == "__main__":
