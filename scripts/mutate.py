@@ -26,6 +26,8 @@ Usage (from the repository root)::
     python scripts/mutate.py src/tdsmc/metrics.py  # one file, its tests from TARGETS
     python scripts/mutate.py src/tdsmc/metrics.py --tests tests/test_metrics_pinned.py
     python scripts/mutate.py --budget 3600 --json mutants.json   # stop after an hour
+    python scripts/mutate.py src/tdsmc/metrics.py --survivors-of mutants.json  # after new tests
+    python scripts/mutate.py --report mutants.json               # markdown table of a run
 
 It prints one line per surviving mutant (file:line, the change, the mutated line) and a score
 per file; ``--json`` writes every mutant with its outcome. Record the results in
@@ -258,7 +260,14 @@ def _run_tests_in_child(src_root: Path, tests: list[str], timeout: float) -> tup
 
 
 def mutate_file(
-    rel: str, tests: list[str], budget_end: float, timeout_factor: float, log, sample=None, seed=0
+    rel: str,
+    tests: list[str],
+    budget_end: float,
+    timeout_factor: float,
+    log,
+    sample=None,
+    seed=0,
+    only=None,
 ):
     path = ROOT / rel
     text = path.read_text()
@@ -268,6 +277,9 @@ def mutate_file(
     walk = list(ast.walk(tree))
     sites = [s for s in _sites(tree, lines) if id(walk[s[0]]) not in docs]
     sites.sort(key=lambda s: (getattr(walk[s[0]], "lineno", 0), s[0]))
+    if only is not None:
+        keep = {(r["line"], r["change"]) for r in only if r["file"] == rel}
+        sites = [x for x in sites if (getattr(walk[x[0]], "lineno", 0), x[2]) in keep]
     if sample is not None and sample < len(sites):
         import random
 
@@ -336,7 +348,21 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--seed", type=int, default=0, help="seed of --sample")
     ap.add_argument("--json", type=Path, help="write every mutant and its outcome here")
+    ap.add_argument(
+        "--survivors-of",
+        type=Path,
+        help="run only the mutants that survived in this earlier --json file (after adding tests)",
+    )
+    ap.add_argument(
+        "--report",
+        nargs="+",
+        type=Path,
+        help="print a markdown table of earlier --json files (no mutants run)",
+    )
     args = ap.parse_args(argv)
+    if args.report:
+        print(markdown_report([r for p in args.report for r in json.loads(p.read_text())]))
+        return 0
     os.chdir(ROOT)
     files = args.files or list(TARGETS)
     os.environ["NUMBA_DISABLE_JIT"] = "1"
@@ -351,6 +377,9 @@ def main(argv=None) -> int:
         print(msg, flush=True)
 
     budget_end = time.time() + args.budget
+    only = None
+    if args.survivors_of:
+        only = [r for r in json.loads(args.survivors_of.read_text()) if r["outcome"] == "survived"]
     allres = []
     for f in files:
         rel = Path(f).resolve().relative_to(ROOT).as_posix() if Path(f).exists() else f
@@ -359,7 +388,7 @@ def main(argv=None) -> int:
             log(f"{rel}: no tests given and not in TARGETS; skipped")
             continue
         res = mutate_file(
-            rel, tests, budget_end, args.timeout_factor, log, args.sample, args.seed
+            rel, tests, budget_end, args.timeout_factor, log, args.sample, args.seed, only
         )
         allres += res
         _print_score(rel, res, log)
@@ -379,6 +408,28 @@ def _print_score(name, res, log):
         f"{name}: {killed}/{len(run)} killed ({score:.1f} %; {timeouts} by timeout), "
         f"{len(run) - killed} survived, {other} not run/invalid"
     )
+
+
+def markdown_report(res) -> str:
+    """Per file: mutants run, killed (by timeout), survived, score; then every survivor."""
+    files = list(dict.fromkeys(r["file"] for r in res))
+    out = ["| file | mutants run | killed (timeout) | survived | score |", "|---|---|---|---|---|"]
+    tot = [0, 0, 0]
+    for f in files + ["total"]:
+        rs = res if f == "total" else [r for r in res if r["file"] == f]
+        run = [r for r in rs if r["outcome"] in ("killed", "survived", "timeout")]
+        k = sum(r["outcome"] != "survived" for r in run)
+        t = sum(r["outcome"] == "timeout" for r in run)
+        if f != "total":
+            tot = [tot[0] + len(run), tot[1] + k, tot[2] + t]
+        score = f"{100 * k / len(run):.1f} %" if run else "n/a"
+        out.append(f"| {f} | {len(run)} | {k} ({t}) | {len(run) - k} | {score} |")
+    out += ["", "| survivor | change | line |", "|---|---|---|"]
+    for r in res:
+        if r["outcome"] == "survived":
+            src = r.get("source", "").replace("|", "\\|")
+            out.append(f"| {r['file']}:{r['line']} | {r['change']} | `{src}` |")
+    return "\n".join(out)
 
 
 def math_inf():
