@@ -567,3 +567,55 @@ def test_valid_parameters_construct_and_h_coerced():
 def test_invalid_bound_arguments_raise(call, name):
     with pytest.raises(ValueError, match=rf"\b{name}\b"):
         call()
+
+
+# --------------------------------------------------------------------------------------------
+# edges found by mutation testing (scripts/mutate.py; docs/reliability.md)
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+def test_rhs_between_one_and_two_uses_the_outer_exponents(sys):
+    """1 < |y| < 2 (no sample of the logspace grid above falls there): array path == scalar
+    path == the outer-exponent formula."""
+    ys = np.array([1.2, -1.5, 1.9])
+    np.testing.assert_allclose(sys.rhs(ys), [sys.rhs(float(y)) for y in ys], rtol=1e-14)
+    mt1 = remark1_systems()[0]
+    if sys is mt1:  # y' = -2 [y]^1.5 - 2 [y]^0.7 (Remark 1)
+        assert sys.rhs(1.5) == pytest.approx(-(2 * 1.5**1.5 + 2 * 1.5**0.7), rel=1e-14)
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+def test_settling_time_between_two_states_above_one(sys):
+    """Both ends above 1 (only the outer phase): additive, positive, and the NaN check."""
+    for y0, y1 in ((3.0, 1.5), (100.0, 1.2), (1.7, 1.1)):
+        part = sys.settling_time(y0, y1)
+        assert part > 0
+        assert sys.settling_time(y0) == pytest.approx(part + sys.settling_time(y1), rel=1e-10)
+    with pytest.raises(ValueError, match="NaN"):
+        sys.settling_time(math.nan)
+    with pytest.raises(ValueError, match="NaN"):
+        sys.settling_time(1.0, math.nan)
+
+
+def test_infinite_parameters_and_durations_are_rejected():
+    with pytest.raises(ValueError, match="p1"):
+        lemma1_bound(math.inf, 2.0, 1.5, 0.7)
+    with pytest.raises(ValueError, match="j1"):
+        lemma1_bound(2.0, 2.0, math.inf, 0.7)
+    mt1 = remark1_systems()[0]
+    with pytest.raises(ValueError, match="t_end"):
+        mt1.simulate(1.0, math.inf, 0.01)
+    with pytest.raises(ValueError, match="dt"):
+        mt1.simulate(1.0, 1.0, math.inf)
+
+
+def test_simulate_grid_length_and_1d_initial_states():
+    mt1 = remark1_systems()[0]
+    t, _ = mt1.simulate(1.0, 0.21, 0.1)  # 2.1 steps -> k = 0..3
+    assert len(t) == 4
+    t, _ = mt1.simulate(1.0, 0.2, 0.1)  # exactly 2 steps (up to rounding) -> k = 0..2
+    assert len(t) == 3
+    t, y = mt1.simulate([0.5, -2.0], 0.1, 0.01)
+    assert y.shape == (11, 2)
+    np.testing.assert_array_equal(y[:, 0], mt1.simulate(0.5, 0.1, 0.01)[1])
