@@ -16,7 +16,8 @@ mutated; a line ending in ``# pragma: no mutate`` is skipped. The mutated module
 of the whole file) is written into a temporary copy of ``src/``, and the file's targeted tests
 run against it in a forked child of a process that has already imported numpy, scipy, numba
 (with ``NUMBA_DISABLE_JIT=1``: pure Python, no compilation per mutant), pydantic and pytest.
-A mutant is *killed* when a test fails or errors, or when it runs longer than the time limit
+A mutant is *killed* when a test fails or errors (a collection error included), or when it
+runs longer than the time limit
 (``--timeout``, default 5x the unmutated run; reported separately as "timeout"). The
 unmutated file, unparsed the same way, must pass first (else the run stops).
 
@@ -256,6 +257,8 @@ def _run_tests_in_child(src_root: Path, tests: list[str], timeout: float) -> tup
         return "survived", secs
     if rc in (1, 99) or rc < 0:
         return "killed", secs
+    if rc == 2:  # pytest: interrupted, i.e. a collection error (the mutant breaks an import)
+        return "killed", secs
     return f"error(rc={rc})", secs
 
 
@@ -410,8 +413,14 @@ def _print_score(name, res, log):
     )
 
 
+def _normalised(res):
+    """Outcomes of older runs: pytest's exit code 2 (collection error) is a kill."""
+    return [dict(r, outcome="killed") if r["outcome"] == "error(rc=2)" else r for r in res]
+
+
 def markdown_report(res) -> str:
     """Per file: mutants run, killed (by timeout), survived, score; then every survivor."""
+    res = _normalised(res)
     files = list(dict.fromkeys(r["file"] for r in res))
     out = ["| file | mutants run | killed (timeout) | survived | score |", "|---|---|---|---|---|"]
     tot = [0, 0, 0]

@@ -619,3 +619,22 @@ def test_simulate_grid_length_and_1d_initial_states():
     t, y = mt1.simulate([0.5, -2.0], 0.1, 0.01)
     assert y.shape == (11, 2)
     np.testing.assert_array_equal(y[:, 0], mt1.simulate(0.5, 0.1, 0.01)[1])
+
+
+def test_mt3_at_huge_states_and_defaults():
+    """|y| = 1e200: ln(r |y|^h) > 700, P(y) = a to double precision; the scalar path (which
+    guards exp against overflow) equals the array path and stays finite. h defaults to 2."""
+    mt3 = remark1_systems()[2]
+    y = 1e200
+    assert math.isfinite(mt3.rhs(y))
+    assert mt3.rhs(y) == pytest.approx(float(mt3.rhs(np.array([y]))[0]), rel=1e-12)
+    assert mt3.rhs(y) == pytest.approx(-(2 * y**1.5 + 2 * y ** (1 / 0.7)) / 0.2, rel=1e-12)
+    assert MT3(2.0, 2.0, 1.5, 0.7, 0.2, 20.0).h == 2
+
+
+def test_systems_are_frozen():
+    import dataclasses
+
+    for sys in remark1_systems():
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            sys.a = 0.5  # noqa: B010
