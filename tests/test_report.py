@@ -333,3 +333,24 @@ def test_cli_reproduce_both_plants(tmp_path):
     assert "MuJoCo plant" in html
     assert html.count("data:image/png;base64,") == len(FIGURES) + 1
     assert any("MuJoCo" in a["topic"] for a in summary["agreement"])
+
+
+def test_header_of_a_2ms_0p7_run_describes_that_run():
+    """Issue: a report at 2 ms with inertia_scale 0.7 described itself as '1 ms, 0.85-scaled'
+    (the paper's description, inherited by a partial scenario file)."""
+    from tdsmc import verdicts as V
+
+    sc = Scenario().with_overrides({"time.sample_time_s": 0.002, "uncertainty.inertia_scale": 0.7})
+    item = V.scenario_verdict(V.scenario_differences(sc.to_dict(), Scenario().to_dict()))
+    assert R._own_description(sc, item) == ""  # the inherited paper description is not shown
+    note = R._paper_setup_note(item)
+    assert "time.sample_time_s = 0.002 (paper 0.001)" in note
+    assert "uncertainty.inertia_scale = 0.7 (paper 0.85)" in note
+    desc = R._describe(sc)
+    assert "2 ms" in desc and "1 ms" not in desc and "0.85-scaled" not in desc
+    paper = Scenario()
+    ok = V.scenario_verdict([])
+    assert R._own_description(paper, ok).startswith(" (its description: ‘Section 4")
+    assert R._paper_setup_note(ok) == "This is the paper's set-up (section 4)."
+    own = sc.replace("description", "my 2 ms variant")
+    assert "my 2 ms variant" in R._own_description(own, item)
