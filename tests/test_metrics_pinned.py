@@ -260,3 +260,17 @@ def test_saturation_share_is_strict():
     tau_max = [35.0, 55.0]
     cmd = np.array([[35.0, -55.0], [35.0001, -55.1], [-36.0, 0.0], [0.0, 56.0]])
     assert m.saturation_share(cmd, tau_max).tolist() == [0.5, 0.5]
+
+
+def test_defaults_are_the_documented_ones():
+    """tol = 1e-3 rad and a 50 Hz cutoff when not given (DEFINITIONS says so)."""
+    t = grid(101)
+    e = np.zeros((101, 1))
+    e[:40] = 1.0e-3  # at the tolerance: not below
+    e[40:60] = 0.9e-3  # below 1e-3, above e.g. 1e-4
+    assert m.convergence_time(t, e)[0] == 40 * DT
+    t2, t0, t1 = _chatter_grid()
+    tau = (0.4 * np.sin(2 * np.pi * 60.0 * t2))[:, None]  # 60 Hz: above the default cutoff
+    assert m.chattering(t2, tau, t0, t1)[0] == pytest.approx(0.4 / math.sqrt(2), rel=1e-12)
+    tau = (0.4 * np.sin(2 * np.pi * 49.5 * t2))[:, None]  # below it
+    assert m.chattering(t2, tau, t0, t1)[0] == pytest.approx(0.0, abs=1e-12)
