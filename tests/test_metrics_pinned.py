@@ -274,3 +274,20 @@ def test_defaults_are_the_documented_ones():
     assert m.chattering(t2, tau, t0, t1)[0] == pytest.approx(0.4 / math.sqrt(2), rel=1e-12)
     tau = (0.4 * np.sin(2 * np.pi * 49.5 * t2))[:, None]  # below it
     assert m.chattering(t2, tau, t0, t1)[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_grids_that_do_not_start_at_zero_and_two_sample_edges():
+    """The sampling period is t[1] - t[0] (not t[1] + t[0]: invisible on a grid from 0)."""
+    t = 3.0 + np.arange(2048 * 2, dtype=np.float64) * DT2  # starts at 3 s
+    tau = (0.7 * np.sin(2 * np.pi * 120.0 * t))[:, None]
+    t0, t1 = 4.0, 4.0 + 2047 * DT2
+    assert m.chattering(t, tau, t0, t1, cutoff_hz=50.0)[0] == pytest.approx(
+        0.7 / math.sqrt(2), rel=1e-12
+    )
+    tt = 3.0 + np.arange(11) * 0.5
+    torque = np.full((11, 1), 2.0)
+    assert m.energy(tt, torque)[0] == pytest.approx(4.0 * 11 * 0.5, rel=1e-15)
+    # two samples: the energy of both, one period each; the variation rate over one period
+    assert m.energy(tt[:2], torque[:2])[0] == pytest.approx(4.0 * 2 * 0.5, rel=1e-15)
+    x = np.array([[1.0], [4.0]])
+    assert m.total_variation_rate(tt[:2], x, 3.0, 3.5)[0] == pytest.approx(3.0 / 0.5, rel=1e-15)
