@@ -1382,7 +1382,11 @@ def reproduce(
     (ours/paper), ``convergence_time_s``, ``chattering``, ``energy``, ``saturation_share``,
     ``total_variation_rate`` (same shape), ``settling_bounds_s`` {MT1, MT2, MT3, T_s, T_r, T_c,
     T_max}, ``settling_bounds_literal_s``, ``status`` {controller: {plant: status}},
-    ``agreement`` (the generated statements), ``timing_s`` and ``wall_time_s``.
+    ``agreement`` (the generated statements, in the report's order), ``verdicts`` (the same
+    records by id: claim, evidence, verdict, text; :mod:`tdsmc.verdicts`),
+    ``scenario_description`` (generated from the scenario's fields), ``substep_sensitivity``
+    (when an RMSE ordering is violated: the RMSE change with twice the RK4 substeps, measured),
+    ``timing_s`` and ``wall_time_s``.
 
     ``workers``: processes rendering the figures (default: one per CPU, at most 4; forked, so
     Linux only, else 1). ``progress``: a rich progress display on stderr when it is a terminal.
