@@ -371,3 +371,23 @@ def test_more_edges():
     r = V.mujoco_verdict(cf, mj, 1e-9)
     assert r["verdict"] == "partly" and "largest deviation 5.2 %" in r["text"]
     assert "joint 3 (GNTSMC and NFTSMC swap places; they differ by 3.4 %" in r["text"]
+
+
+def test_remark1_and_scenario_edges():
+    r = _remark1()
+    assert "MT1 2.6667 s rounds to" not in r["text"]  # exact roundings are not listed as off
+    assert "rounds to" not in _remark1(mt3=1.25)["text"]  # nor bounds that do not agree
+    # a bound equal to the supremum still holds
+    bounds = {"MT1": 2.6667, "MT2": 1.7329, "MT3": 1.2048}
+    sup = dict(bounds)
+    exact = {"MT1": {1.0: 1.0}, "MT2": {1.0: 0.8}, "MT3": {1.0: 0.5}}
+    assert V.remark1_verdict(bounds, sup, exact, PAPER_BOUNDS, (1.0,))["verdict"] == "agrees"
+    # equal settling times break the strict ordering MT3 < MT2 < MT1
+    for tie in ({"MT1": {1.0: 1.0}, "MT2": {1.0: 1.0}, "MT3": {1.0: 0.5}},
+                {"MT1": {1.0: 1.0}, "MT2": {1.0: 0.5}, "MT3": {1.0: 0.5}}):  # fmt: skip
+        assert V.remark1_verdict(bounds, sup, tie, PAPER_BOUNDS, (1.0,))["verdict"] == "partly"
+    one = Scenario().with_overrides(
+        {"disturbance.terms": [{"joint": 0, "amplitude": 1.0, "omega_rad_s": 1.0, "phase_rad": 0.0}]}
+    )
+    r = V.scenario_verdict(V.scenario_differences(one.to_dict(), Scenario().to_dict()))
+    assert "disturbance.terms = 1 terms (paper 6 terms)" in r["text"]
