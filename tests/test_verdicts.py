@@ -391,3 +391,8 @@ def test_remark1_and_scenario_edges():
     )
     r = V.scenario_verdict(V.scenario_differences(one.to_dict(), Scenario().to_dict()))
     assert "disturbance.terms = 1 terms (paper 6 terms)" in r["text"]
+
+
+def test_mismatched_lengths_raise():
+    with pytest.raises(ValueError):
+        V.rmse_proposed_verdict([1.0, 1.0], [1.0, 1.0, 1.0])
