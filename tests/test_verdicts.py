@@ -354,6 +354,8 @@ def test_more_edges():
     rel = abs((vb / va - 1) * 100) / 100
     r = V.rmse_ordering_verdict(sw, PAPER_RMSE, {"ntsmc": [rel]})
     assert "not resolved" in r["text"]
+    r = V.rmse_ordering_verdict(sw, PAPER_RMSE, {"ntsmc": [rel * 0.995]})
+    assert "the larger violations are resolved" in r["text"]
     r = V.rmse_ordering_verdict(sw, PAPER_RMSE, {"gntsmc": [0.5]})  # not involved: no figure
     assert "Numerical resolution" not in r["text"] and "docs/substeps.md" not in r["text"]
     # gaps: a zero ratio is not a gap (no log of 0)
