@@ -398,3 +398,20 @@ def test_remark1_and_scenario_edges():
 def test_mismatched_lengths_raise():
     with pytest.raises(ValueError):
         V.rmse_proposed_verdict([1.0, 1.0], [1.0, 1.0, 1.0])
+
+
+def test_gap_reasons_belong_to_their_controller_and_ratio_arithmetic():
+    far = per([10.0, 1.0, 1.0], [1.0] * 3, [1.0] * 3, [1.0, 1.0, 3.5])
+    r = V.rmse_gaps_verdict(far, 0.001)
+    assert "NTSMC is less accurate than printed (joint 1 10×). Their steady-state error" in r["text"]
+    assert "Proposed is less accurate than printed (joint 3 3.5×). Its accuracy rests" in r["text"]
+    ch = per([10.0] * 3, [12.0] * 3, [2.0] * 3, [0.5] * 3)
+    r = V.chattering_verdict(ch, 50.0)
+    assert "at least 5× (per joint 5-5×)" in r["text"]
+    assert "chattering is 0.25-0.25× GNTSMC's" in r["text"]
+    late = {c: [[], [], []] for c in V.ORDER}
+    late["ntsmc"] = [[(1.5, 2.0), (14.0, 14.004)], [], []]
+    r = V.saturation_verdict(late, 0.001, 2.0)
+    assert "NTSMC (joint(s) 1, from 14.000 s)" in r["text"]
+    r = V.gamma_verdict(0.5, [(0.0, 0.4)], [1e-5], [1e-5], 1e-4, 2.0)
+    assert r["verdict"] == "agrees"
