@@ -415,3 +415,12 @@ def test_gap_reasons_belong_to_their_controller_and_ratio_arithmetic():
     assert "NTSMC (joint(s) 1, from 14.000 s)" in r["text"]
     r = V.gamma_verdict(0.5, [(0.0, 0.4)], [1e-5], [1e-5], 1e-4, 2.0)
     assert r["verdict"] == "agrees"
+
+
+def test_error_range_digits_and_small_rmse_on_mujoco():
+    r = V.error_ranges_verdict([5e-7] * 3, [5e-5] * 3)
+    assert "GNTSMC 5.00e-05/5.00e-05/5.00e-05 rad" in r["text"]
+    cf = per([4.0] * 3, [3.0] * 3, [2.0] * 3, [0.5] * 3)
+    mj = per([4.0] * 3, [3.0] * 3, [2.0] * 3, [0.6] * 3)
+    r = V.mujoco_verdict(cf, mj, 1e-9)
+    assert r["verdict"] == "partly" and "largest deviation 20 %" in r["text"]
