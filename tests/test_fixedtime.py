@@ -638,3 +638,14 @@ def test_systems_are_frozen():
     for sys in remark1_systems():
         with pytest.raises(dataclasses.FrozenInstanceError):
             sys.a = 0.5  # noqa: B010
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+@pytest.mark.parametrize("y0", [0.3, 1.7, 10.0, -4.0])
+def test_simulated_arrival_is_the_first_sample_after_the_exact_settling_time(sys, y0):
+    """The step halving near y = 0 neither sets y = 0 early nor late: at dt = 10 ms the first
+    zero sample is exactly the first grid time at or after the quadrature's settling time."""
+    dt = 0.01
+    T = sys.settling_time(y0)
+    _, y = sys.simulate(y0, T + 5 * dt, dt)
+    assert int(np.nonzero(y == 0.0)[0][0]) == math.ceil(T / dt)
