@@ -649,3 +649,12 @@ def test_simulated_arrival_is_the_first_sample_after_the_exact_settling_time(sys
     T = sys.settling_time(y0)
     _, y = sys.simulate(y0, T + 5 * dt, dt)
     assert int(np.nonzero(y == 0.0)[0][0]) == math.ceil(T / dt)
+
+
+@NO_QUAD_WARNINGS
+@pytest.mark.parametrize("y0", [0.5, 3.0, math.inf])
+def test_mt1_settling_time_with_exponents_a_quarter_apart(y0):
+    """Exponents 1.125 and 0.875 (difference exactly 0.25, an edge of the log-space rate's special case
+    d == 0): still the closed form."""
+    sys = MT1(2.0, 3.0, 1.125, 0.875)
+    assert sys.settling_time(y0) == pytest.approx(mt1_closed_form(2.0, 3.0, 1.125, 0.875, y0), rel=1e-8)
