@@ -424,3 +424,14 @@ def test_error_range_digits_and_small_rmse_on_mujoco():
     mj = per([4.0] * 3, [3.0] * 3, [2.0] * 3, [0.6] * 3)
     r = V.mujoco_verdict(cf, mj, 1e-9)
     assert r["verdict"] == "partly" and "largest deviation 20 %" in r["text"]
+
+
+def test_mujoco_swaps_with_small_and_zero_rmse():
+    cf = per([0.4] * 3, [0.3] * 3, [0.2, 0.2, 0.29], [0.1] * 3)
+    mj = per([0.4] * 3, [0.3] * 3, [0.2, 0.2, 0.305], [0.1] * 3)
+    r = V.mujoco_verdict(cf, mj, 1e-9)
+    assert "joint 3 (GNTSMC and NFTSMC swap places; they differ by 3.4 %" in r["text"]
+    cf = per([0.4] * 3, [0.3] * 3, [0.2, 0.2, 0.0], [0.1] * 3)  # a zero RMSE on joint 3
+    mj = per([0.4] * 3, [0.3] * 3, [0.2, 0.2, 0.2], [0.1] * 3)
+    r = V.mujoco_verdict(cf, mj, 1e-9)
+    assert "joint 3 (GNTSMC and Proposed swap places; they differ by 1e+02 %" in r["text"]
