@@ -57,7 +57,12 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/metrics.py": ["tests/test_metrics_pinned.py"],
     "src/tdsmc/verdicts.py": ["tests/test_verdicts.py"],
     "src/tdsmc/fixedtime.py": ["tests/test_fixedtime.py"],
-    "src/tdsmc/plant.py": ["tests/test_robot.py", "tests/test_sim.py", "tests/test_crosscheck.py"],
+    "src/tdsmc/plant.py": [
+        "tests/test_robot.py",
+        "tests/test_sim.py",
+        "tests/test_crosscheck.py",
+        "tests/test_jit_equivalence.py",  # the 3-DOF tuple kernels vs the public functions
+    ],
     "src/tdsmc/controllers/common.py": _CTRL_TESTS,
     "src/tdsmc/controllers/base.py": _CTRL_TESTS,
     "src/tdsmc/controllers/ctc.py": _CTRL_TESTS,
