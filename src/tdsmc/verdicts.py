@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from itertools import pairwise
 
 VERDICTS = ("agrees", "partly", "differs", "not tested")
 LABELS = {"ntsmc": "NTSMC", "nftsmc": "NFTSMC", "gntsmc": "GNTSMC", "proposed": "Proposed"}
@@ -67,10 +68,15 @@ def joints(idx: Sequence[int]) -> str:
     return ", ".join(str(i + 1) for i in idx)
 
 
+def _n_joints(per_controller: Mapping[str, Sequence[float]]) -> int:
+    """Joints of a {controller: per-joint values} mapping (every entry has the same length)."""
+    return len(next(iter(per_controller.values())))
+
+
 def ordering_violations(values: Mapping[str, float], order: Sequence[str]):
     """Pairs (a, b, va, vb) of consecutive controllers in ``order`` with NOT va > vb."""
     bad = []
-    for a, b in zip(order[:-1], order[1:], strict=True):
+    for a, b in pairwise(order):
         va, vb = values.get(a), values.get(b)
         if not (finite(va) and finite(vb) and va > vb):
             bad.append((a, b, va, vb))
@@ -312,7 +318,7 @@ def convergence_verdict(tp, t_max, tol, plant, paper_s):
 def convergence_ordering_verdict(tc: Mapping[str, Sequence[float]]):
     """Figure 8: NTSMC slowest, then NFTSMC, GNTSMC, the proposed fastest, per joint."""
     claim = "Figure 8: NTSMC converges slowest, then NFTSMC, GNTSMC, and the proposed law fastest."
-    n = len(tc[ORDER[0]])
+    n = _n_joints(tc)
     viol = {i: ordering_violations({c: tc[c][i] for c in ORDER}, ORDER) for i in range(n)}
     ev = (
         "Convergence times here (s): "
@@ -385,7 +391,7 @@ def rmse_ordering_verdict(rm, paper, substep_change: Mapping[str, Sequence[float
     ``substep_change``: per controller and joint, |RMSE(2 x substeps) / RMSE - 1| measured in
     this run (the numerical resolution of the RMSE); None when not measured."""
     claim = "Table 2: RMSE ordering NTSMC > NFTSMC > GNTSMC > Proposed on every joint."
-    n = len(rm[ORDER[0]])
+    n = _n_joints(rm)
     viol = {i: ordering_violations({c: rm[c][i] for c in ORDER}, ORDER) for i in range(n)}
     if not any(viol.values()):
         return verdict(
@@ -471,15 +477,13 @@ def rmse_gaps_verdict(ratio, sample_time_s: float, gntsmc_table: Mapping | None 
         + "; ".join(f"{LABELS[c]} joint {i + 1}: {fmt(r)}" for c, i, r in gaps[:3])
         + "."
     )
-    far = [(c, i, r) for c, i, r in gaps if r > RMSE_FACTOR or r < 1 / RMSE_FACTOR]
     why = []
     for c in cs:
-        fc = [(i, r) for cc, i, r in far if cc == c]
-        if not fc:
+        better = [(i, r) for cc, i, r in gaps if cc == c and r < 1 / RMSE_FACTOR]
+        worse = [(i, r) for cc, i, r in gaps if cc == c and r > RMSE_FACTOR]
+        if not better and not worse:
             continue
         desc = []
-        better = [(i, r) for i, r in fc if r < 1]
-        worse = [(i, r) for i, r in fc if r > 1]
         if better:
             desc.append(
                 "more accurate than printed ("
@@ -537,7 +541,7 @@ def chattering_verdict(ch, cutoff_hz: float):
         "Figure 10: NTSMC and NFTSMC chatter significantly; GNTSMC and the proposed law give "
         "substantially smoother, similar torques."
     )
-    n = len(ch[ORDER[0]])
+    n = _n_joints(ch)
     fac = [
         min(ch["ntsmc"][i], ch["nftsmc"][i]) / max(ch["gntsmc"][i], ch["proposed"][i])
         if max(ch["gntsmc"][i], ch["proposed"][i]) > 0
@@ -762,7 +766,7 @@ def mujoco_verdict(rm_cf, rm_mj, max_abs_dq: float):
     """Beyond the paper: the closed-form and MuJoCo plants give the same numbers and ranking."""
     claim = "(Not a claim of the paper.) The two plant implementations give the same results."
     cs = [c for c in ORDER if c in rm_cf]
-    n = len(rm_cf[cs[0]])
+    n = _n_joints(rm_cf)
     rr = [rm_mj[c][i] / rm_cf[c][i] for c in cs for i in range(n) if rm_cf[c][i] > 0]
     rr = [r for r in rr if finite(r)]
     dev = max((abs(r - 1) for r in rr), default=math.nan)
@@ -771,7 +775,7 @@ def mujoco_verdict(rm_cf, rm_mj, max_abs_dq: float):
         a = sorted(cs, key=lambda c: -rm_cf[c][i])
         b = sorted(cs, key=lambda c: -rm_mj[c][i])
         if a != b:
-            names = sorted({x for x, y in zip(a, b, strict=True) if x != y})
+            names = sorted(set(a[i_] for i_ in range(len(a)) if a[i_] != b[i_]))
             rel = [
                 abs(rm_cf[x][i] / rm_cf[y][i] - 1)
                 for x in names
