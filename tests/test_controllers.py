@@ -371,7 +371,12 @@ def test_step_matches_an_independent_implementation(paper_runs, scenario, name, 
             h0=np.array([m[1] for m in models]), K=scenario.time.sample_time_s,
             tau_max=scenario.tau_max_array(),
         )  # fmt: skip
-        env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+        import tdsmc
+
+        # the same tdsmc tree as this process, however it was put on the path
+        src = os.path.dirname(os.path.dirname(os.path.abspath(tdsmc.__file__)))
+        path = os.pathsep.join([src] + [p for p in [os.environ.get("PYTHONPATH")] if p])
+        env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=path)
         subprocess.run(
             [sys.executable, "-c", _PLAIN_PYTHON_STEPS, str(data), name, str(tmp_path / "out.npy")],
             env=env,
