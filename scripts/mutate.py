@@ -369,7 +369,7 @@ def main(argv=None) -> int:
     )
     args = ap.parse_args(argv)
     if args.report:
-        print(markdown_report([r for p in args.report for r in json.loads(p.read_text())]))
+        print(markdown_report(merge_runs([json.loads(p.read_text()) for p in args.report])))
         return 0
     os.chdir(ROOT)
     files = args.files or list(TARGETS)
@@ -416,6 +416,20 @@ def _print_score(name, res, log):
         f"{name}: {killed}/{len(run)} killed ({score:.1f} %; {timeouts} by timeout), "
         f"{len(run) - killed} survived, {other} not run/invalid"
     )
+
+
+def merge_runs(runs):
+    """Several --json files in order: a later run of the same mutant (a --survivors-of rerun)
+    replaces the earlier outcome."""
+    out = {}
+    for res in runs:
+        seen = {}
+        for r in res:
+            key = (r["file"], r["line"], r["change"], r.get("source", ""))
+            k = seen.get(key, 0)
+            seen[key] = k + 1
+            out[key + (k,)] = r
+    return list(out.values())
 
 
 def _normalised(res):
