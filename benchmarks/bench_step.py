@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from _common import print_header, verdict
+from _common import add_json_argument, print_header, verdict, write_json
 
 TARGET_S = 3e-6
 
@@ -47,6 +47,7 @@ def fmt(ts: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=20000, help="timed calls per figure")
+    add_json_argument(ap, "bench_step")
     args = ap.parse_args()
 
     from tdsmc.controllers import resolve
@@ -69,11 +70,13 @@ def main() -> None:
           f"{TARGET_S * 1e6:.0f} us")  # fmt: skip
     print(f"{'controller':10s} {'make_step function':>27s} {'params.step':>27s} "
           f"{'kernel alone':>27s} {'lists (slow path)':>27s}")  # fmt: skip
+    medians = {}
     for name in ("proposed", "ntsmc", "nftsmc", "gntsmc", "ctc"):
-        bench_one(resolve(name), args.calls, K, tau_max, q, qd, r, M0, h0)
+        medians[name] = bench_one(resolve(name), args.calls, K, tau_max, q, qd, r, M0, h0)
+    write_json(args, "bench_step", {"median_s": medians})
 
 
-def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> None:
+def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> dict:
     kw = {"M0": M0, "h0": h0} if ctrl.uses_model else {}
     fast = ctrl.make_step(3, sample_time=K, tau_max=tau_max)
     state = ctrl.init(3)
@@ -96,6 +99,12 @@ def bench_one(ctrl, calls, K, tau_max, q, qd, r, M0, h0) -> None:
     ok = np.median(t_fast) <= TARGET_S and np.median(t_step) <= TARGET_S
     print(f"{ctrl.name:10s} {fmt(t_fast):>27s} {fmt(t_step):>27s} {fmt(t_kern):>27s} "
           f"{fmt(t_list):>27s}  {verdict(ok)}")  # fmt: skip
+    return {
+        "make_step": float(np.median(t_fast)),
+        "params_step": float(np.median(t_step)),
+        "kernel": float(np.median(t_kern)),
+        "lists": float(np.median(t_list)),
+    }
 
 
 if __name__ == "__main__":
