@@ -342,7 +342,13 @@ def test_header_of_a_2ms_0p7_run_describes_that_run():
 
     sc = Scenario().with_overrides({"time.sample_time_s": 0.002, "uncertainty.inertia_scale": 0.7})
     item = V.scenario_verdict(V.scenario_differences(sc.to_dict(), Scenario().to_dict()))
-    assert R._own_description(sc, item) == ""  # the inherited paper description is not shown
+    # the paper's description is never shown for it: either nothing, or the scenario's own
+    # (with_overrides now writes one that lists the changes)
+    shown = R._own_description(sc, item)
+    assert Scenario().description not in shown
+    assert "0.85-scaled" not in shown and "at 1 ms" not in shown
+    inherited = sc.replace("description", Scenario().description)
+    assert R._own_description(inherited, item) == ""
     note = R._paper_setup_note(item)
     assert "time.sample_time_s = 0.002 (paper 0.001)" in note
     assert "uncertainty.inertia_scale = 0.7 (paper 0.85)" in note
