@@ -332,7 +332,8 @@ for k in range(d["q"].shape[0]):
     kw = {"M0": d["M0"][k], "h0": d["h0"][k]} if ctrl.uses_model else {}
     tau, state = ctrl.step(state, float(d["t"][k]), d["q"][k], d["qd"][k],
                            (d["q_ref"][k], d["qd_ref"][k], d["qdd_ref"][k]),
-                           sample_time=float(d["K"]), tau_max=d["tau_max"], **kw)
+                           sample_time=float(d["K"]), tau_max=d["tau_max"],
+                           returns="commanded", **kw)
     out.append(tau)
 np.save(sys.argv[3], np.array(out))
 """
