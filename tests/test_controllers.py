@@ -602,3 +602,14 @@ def test_paper_claim_auxiliary_state_vanishes(paper_runs, scenario):
     after = r.t > t_last + T_c
     assert np.all(np.abs(r.internals["gamma"][after]) <= band)
     assert np.all(np.abs(r.internals["gamma"][r.t > 0.5]) <= band)
+
+
+def test_switched_exponents_at_the_switch():
+    """n = l^sign(|x| - 1) and l^sign(1 - |x|): l^0 = 1 exactly at |x| = 1 (mutation testing)."""
+    from tdsmc.controllers.common import switched_exponent_down, switched_exponent_up
+
+    for x in (1.0, -1.0):
+        assert switched_exponent_up(x, 1.5) == 1.0
+        assert switched_exponent_down(x, 0.7) == 1.0
+    assert switched_exponent_up(1.5, 1.5) == 1.5 and switched_exponent_up(-0.5, 1.5) == 1 / 1.5
+    assert switched_exponent_down(1.5, 0.7) == 1 / 0.7 and switched_exponent_down(0.5, 0.7) == 0.7
