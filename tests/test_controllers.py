@@ -613,3 +613,14 @@ def test_switched_exponents_at_the_switch():
         assert switched_exponent_down(x, 0.7) == 1.0
     assert switched_exponent_up(1.5, 1.5) == 1.5 and switched_exponent_up(-0.5, 1.5) == 1 / 1.5
     assert switched_exponent_down(1.5, 0.7) == 1 / 0.7 and switched_exponent_down(0.5, 0.7) == 0.7
+
+
+def test_state_sizes_are_the_documented_layouts():
+    """The state a user carries between steps has exactly the entries the kernels use: one
+    sample counter for the stateless laws, 3 per joint + 1 for GNTSMC (mutation testing)."""
+    from tdsmc.controllers import resolve
+
+    assert resolve("gntsmc").init(3).shape == (10,)
+    assert resolve("gntsmc").init(1).shape == (4,)
+    for name in ("ntsmc", "nftsmc", "ctc"):
+        assert resolve(name).init(3).shape == (1,)
