@@ -418,5 +418,151 @@ def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path."
     typer.echo(f"{scenario}: valid ({pf.summary()})")
 
 
+# ----------------------------------------------------------------------------------- studies
+
+study_app = typer.Typer(
+    help="Studies: many runs over sampled conditions, stored crash-safely in DIR/study.db "
+    "(run, resume, export, rerun one row). See docs/studies.md.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+app.add_typer(study_app, name="study")
+
+
+@study_app.command("run", short_help="Run (or resume) a study into a folder.")
+@_guard
+def study_run(
+    study_file: str = typer.Argument(..., metavar="STUDY.toml", help="The study file."),
+    out: str = _out_option(..., "Study folder (holds study.db; rerunning resumes)."),
+    workers: int = typer.Option(
+        None, "--workers", metavar="N", help="Threads running simulations (default: one per CPU)."
+    ),
+    scheduler: str = typer.Option(
+        None,
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Run on an existing Dask distributed cluster, e.g. tcp://127.0.0.1:8786.",
+    ),
+    restart: bool = typer.Option(
+        False, "--restart", help="Discard the results in OUT and start the study over."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Plan the study (every condition pre-flighted first), store the plan in OUT/study.db and
+    run every planned run that has no result yet, storing each as it finishes. Rerunning the
+    same command resumes; a different study into the same OUT is refused unless --restart.
+
+    Exits 1 if some runs failed or diverged (the study itself completed)."""
+    from .studies.runner import run_study
+
+    problems: list[str] = []
+    if workers is not None and workers < 1:
+        problems.append(f"--workers: got {workers}; expected an integer >= 1")
+    if scheduler is not None and not scheduler.startswith(("tcp://", "tls://", "inproc://")):
+        problems.append(f"--scheduler: got {scheduler!r}; expected an address such as "
+                        "tcp://HOST:PORT")  # fmt: skip
+    if problems:
+        _bad_input(problems)
+    s = run_study(study_file, out, workers=workers, scheduler=scheduler, restart=restart,
+                  progress=not quiet)  # fmt: skip
+    typer.echo(
+        f"study: {s.n_planned} runs, {s.n_ok} ok, {s.n_failed} failed ({s.n_run} run now, "
+        f"{s.n_already_done} done before) in {s.wall_time_s:.1f} s; results in "
+        f"{Path(out) / 'study.db'}"
+    )
+    if s.n_failed:
+        typer.secho(f"{s.n_failed} runs did not complete ('tdsmc study export' lists them); "
+                    f"exit code {EXIT_RUN_FAILED}", fg=typer.colors.RED, err=True)  # fmt: skip
+        raise typer.Exit(code=EXIT_RUN_FAILED)
+
+
+@study_app.command("export", short_help="One row per run as CSV (or Parquet).")
+@_guard
+def study_export(
+    directory: str = typer.Argument(..., metavar="DIR", help="A study folder."),
+    csv: str = typer.Option(None, "--csv", metavar="FILE", help="Write a CSV file."),
+    parquet: str = typer.Option(
+        None, "--parquet", metavar="FILE", help="Write a Parquet file (needs pyarrow)."
+    ),
+) -> None:
+    """Write one row per planned run: run_id, controller, seed, status, one column per factor
+    (its dotted path) and one per metric (rmse_1 .. rmse_n, ...); empty (null) where a value
+    does not exist or the run has no result yet (status 'pending'). Files are written
+    atomically."""
+    from .io import output_file_problems
+    from .studies.export import export_csv, export_parquet, parquet_problem
+
+    problems: list[str] = []
+    if csv is None and parquet is None:
+        problems.append("expected --csv FILE and/or --parquet FILE")
+    if csv is not None:
+        problems += output_file_problems(csv, "--csv")
+    if parquet is not None:
+        problems += output_file_problems(parquet, "--parquet")
+        problems += parquet_problem()
+    if not (Path(directory) / "study.db").is_file():
+        problems.append(f"DIR: got {directory!r}; expected a study folder (with study.db)")
+    if problems:
+        _bad_input(problems)
+    for path, fn in ((csv, export_csv), (parquet, export_parquet)):
+        if path is not None:
+            n = fn(directory, path)
+            typer.echo(f"wrote {path}: {n} rows")
+
+
+@study_app.command("rerun", short_help="Rerun one row of a study as an ordinary run folder.")
+@_guard
+def study_rerun(
+    directory: str = typer.Argument(..., metavar="DIR", help="A study folder."),
+    run_id: str = typer.Argument(..., metavar="RUN_ID", help="A run id, e.g. c00017-proposed."),
+    out: str = _out_option(..., "Output folder, as 'tdsmc simulate --out'."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Rerun one planned run exactly (same scenario, seed and controller) and write it as
+    'tdsmc simulate' does; report whether its metrics equal the stored row.
+
+    Exits 1 if the run failed or diverged (as 'tdsmc simulate')."""
+    import tempfile
+
+    from .io import output_dir_problems
+    from .studies.export import rerun_scenario
+
+    problems = output_dir_problems(out, "--out")
+    if not (Path(directory) / "study.db").is_file():
+        problems.append(f"DIR: got {directory!r}; expected a study folder (with study.db)")
+    if problems:
+        _bad_input(problems)
+    sc, controller, stored = rerun_scenario(directory, run_id)
+    with tempfile.TemporaryDirectory(prefix="tdsmc-rerun-") as tmp:
+        path = Path(tmp) / f"{run_id}.toml"
+        path.write_text(sc.to_toml(), encoding="utf-8")
+        code = 0
+        try:
+            simulate(controller=controller, scenario=str(path), plant=Plant.closed_form,
+                     substeps=None, seed=None, duration=None, out=out, quiet=quiet)  # fmt: skip
+        except typer.Exit as e:
+            code = e.exit_code
+    if stored is not None:
+        import numpy as np
+
+        from .io import loads_strict
+        from .result import Result
+        from .studies.export import compare_metrics
+
+        tau = Result.load(Path(out) / "result.npz").tau_applied
+        peak = np.max(np.abs(tau), axis=0).tolist() if len(tau) else None
+        metrics = loads_strict((Path(out) / "metrics.json").read_text(encoding="utf-8"))
+        diffs = compare_metrics(metrics, stored, peak)
+        if diffs:
+            typer.secho(f"{run_id}: differs from the stored row: {', '.join(diffs)}",
+                        fg=typer.colors.RED, err=True)  # fmt: skip
+        else:
+            typer.echo(f"{run_id}: metrics equal the stored row exactly")
+    if code:
+        raise typer.Exit(code=code)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

@@ -1,0 +1,280 @@
+"""The study file: a base scenario, a list of controllers and the factors to vary (TOML).
+
+::
+
+    [study]
+    scenario = "paper"            # a bundled name, or a path relative to this file
+    controllers = ["proposed", "ntsmc", "nftsmc", "gntsmc"]
+    samples = 250                 # random mode: conditions; grid mode: repetitions per point
+    seed = 1
+    mode = "random"               # or "grid"
+
+    [overrides]                   # optional: fixed changes to the base scenario
+    "time.duration_s" = 2.5
+
+    [[factor]]
+    path = "time.sample_time_s"   # a dotted scenario field path
+    distribution = "loguniform"   # uniform (low, high), normal (mean, std),
+    low = 5e-4                    # loguniform (low, high), choice (values)
+    high = 5e-3
+
+Every problem is reported at once, one line each, as ``<field>: got <value>; expected <what>``
+(:class:`StudyError`, a :class:`~tdsmc.scenario.ScenarioError`), prefixed by the file name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from ..scenario import Scenario, ScenarioError, _did_you_mean, _Expect, _show, load_scenario
+
+__all__ = ["Factor", "Study", "StudyError", "load_study", "parse_study"]
+
+DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
+#: the parameters each distribution takes (grid mode: ``values`` only)
+_PARAMS = {
+    "uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "loguniform": ("low", "high"),
+    "choice": ("values",),
+}
+_PATH_RE = re.compile(r"^[a-z_][a-z0-9_]*(\.([a-z_][a-z0-9_]*|[0-9]+))*$")
+MAX_RUNS = 1_000_000
+
+
+class StudyError(ScenarioError):
+    """An invalid study file; ``problems`` holds one line per problem."""
+
+
+class _M(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+_Num = Annotated[float, _Expect("a finite number")]
+
+
+class StudySection(_M):
+    scenario: Annotated[str, Field(min_length=1), _Expect("a scenario name or a path")] = "paper"
+    controllers: Annotated[
+        list[str], Field(min_length=1), _Expect("a non-empty list of controller names")
+    ]
+    samples: Annotated[int, Field(ge=1, le=MAX_RUNS), _Expect(f"an integer in 1..{MAX_RUNS}")] = 1
+    seed: Annotated[int, Field(ge=0, lt=2**63), _Expect("an integer >= 0 and < 2**63")] = 0
+    mode: Annotated[Literal["random", "grid"], _Expect("'random' or 'grid'")] = "random"
+
+
+class Factor(_M):
+    path: Annotated[str, _Expect("a dotted scenario field path such as 'time.sample_time_s'")]
+    distribution: Annotated[
+        Literal["uniform", "normal", "loguniform", "choice"] | None,
+        _Expect("one of uniform, normal, loguniform, choice"),
+    ] = None
+    low: _Num | None = None
+    high: _Num | None = None
+    mean: _Num | None = None
+    std: _Num | None = None
+    values: Annotated[list[Any] | None, _Expect("a non-empty list of values")] = None
+
+
+class StudyFile(_M):
+    study: StudySection
+    overrides: Annotated[dict[str, Any], _Expect("a table of dotted path = value")] = Field(
+        default_factory=dict
+    )
+    factor: Annotated[list[Factor], _Expect("an array of [[factor]] tables")] = Field(
+        default_factory=list
+    )
+
+
+class Study:
+    """A validated study: the parsed file, its text and hash, and the base scenario (with the
+    ``[overrides]`` applied). ``hash`` covers the file's text and the base scenario's TOML, so
+    that a changed scenario file also counts as a different study."""
+
+    def __init__(self, spec: StudyFile, text: str, base: Scenario, source: str | None):
+        self.spec = spec
+        self.text = text
+        self.base = base
+        self.base_toml = base.to_toml()
+        self.source = source
+        h = hashlib.sha256()
+        h.update(text.encode("utf-8"))
+        h.update(b"\0")
+        h.update(self.base_toml.encode("utf-8"))
+        self.hash = h.hexdigest()
+
+    @property
+    def controllers(self) -> list[str]:
+        return list(self.spec.study.controllers)
+
+    @property
+    def factors(self) -> list[Factor]:
+        return list(self.spec.factor)
+
+    @property
+    def factor_paths(self) -> list[str]:
+        return [f.path for f in self.spec.factor]
+
+    @property
+    def seed(self) -> int:
+        return self.spec.study.seed
+
+    @property
+    def mode(self) -> str:
+        return self.spec.study.mode
+
+    @property
+    def samples(self) -> int:
+        return self.spec.study.samples
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _factor_problems(i: int, f: Factor, mode: str) -> tuple[list[str], list[Any]]:
+    """Problems of factor ``i``'s parameters, and the values to try on the scenario."""
+    where = f"factor[{i}]"
+    out: list[str] = []
+    if not _PATH_RE.match(f.path):
+        out.append(f"{where}.path: got {_show(f.path)}; expected a dotted path of lower-case "
+                   "field names and 0-based indices, such as 'limits.tau_max.1'")  # fmt: skip
+    elif f.path == "seed":
+        out.append(f"{where}.path: got 'seed'; expected another field (each run's seed is "
+                   "derived from [study] seed and the condition index)")  # fmt: skip
+    elif f.path.split(".")[0] in ("name", "description"):
+        out.append(f"{where}.path: got {_show(f.path)}; expected a field that changes the run")
+    given = [k for k in ("low", "high", "mean", "std", "values") if getattr(f, k) is not None]
+    if mode == "grid":
+        if f.distribution is not None:
+            out.append(f"{where}.distribution: got {_show(f.distribution)}; expected none in "
+                       "grid mode (give values = [...])")  # fmt: skip
+        need = ("values",)
+    elif f.distribution is None:
+        out.append(f"{where}.distribution: missing required key; expected one of "
+                   f"{', '.join(DISTRIBUTIONS)} (random mode)")  # fmt: skip
+        return out, []
+    else:
+        need = _PARAMS[f.distribution]
+    for k in need:
+        if getattr(f, k) is None:
+            out.append(f"{where}.{k}: missing required key; expected it for "
+                       f"{'grid mode' if mode == 'grid' else f.distribution}")  # fmt: skip
+    for k in given:
+        if k not in need:
+            out.append(f"{where}.{k}: got {_show(getattr(f, k))}; expected no {k} for "
+                       f"{'grid mode' if mode == 'grid' else f.distribution} "
+                       f"(it takes {', '.join(need)})")  # fmt: skip
+    if any(getattr(f, k) is None for k in need):
+        return out, []
+    trial: list[Any] = []
+    if "values" in need:
+        if not f.values:
+            out.append(f"{where}.values: got []; expected a non-empty list of values")
+        trial = list(f.values or [])
+    elif f.distribution in ("uniform", "loguniform"):
+        if not f.low < f.high:
+            out.append(f"{where}.high: got {_show(f.high)}; expected more than low = {f.low!r}")
+        if f.distribution == "loguniform" and not f.low > 0:
+            out.append(f"{where}.low: got {_show(f.low)}; expected > 0 for loguniform")
+        trial = [f.low, f.high]
+    else:
+        if not f.std > 0:
+            out.append(f"{where}.std: got {_show(f.std)}; expected > 0")
+        trial = [f.mean]
+    return out, trial
+
+
+def parse_study(text: str, *, source: str | None = None, base_dir: Path | None = None) -> Study:
+    """Validate study TOML text; raise one :class:`StudyError` with every problem."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError([f"invalid TOML: {exc}"], source=source) from None
+    try:
+        spec = StudyFile.model_validate(data)
+    except ValidationError as exc:
+        raise StudyError(
+            ScenarioError.from_validation_error(exc, StudyFile).problems, source=source
+        ) from None
+    from ..controllers import REGISTRY
+
+    problems: list[str] = []
+    s = spec.study
+    for j, c in enumerate(s.controllers):
+        if c not in REGISTRY:
+            problems.append(f"study.controllers[{j}]: got {_show(c)}; expected one of "
+                            f"{', '.join(REGISTRY)}{_did_you_mean(c, list(REGISTRY))}")  # fmt: skip
+    dup = sorted({c for c in s.controllers if s.controllers.count(c) > 1})
+    if dup:
+        problems.append(f"study.controllers: got {_show(s.controllers)}; expected each name "
+                        f"once ({', '.join(dup)} repeated)")  # fmt: skip
+    paths = [f.path for f in spec.factor]
+    for p in sorted({p for p in paths if paths.count(p) > 1}):
+        problems.append(f"factor: path {p!r} given more than once; expected one factor per path")
+    for p in spec.overrides:
+        if p in paths:
+            problems.append(f"overrides.{p}: also a factor; expected either a fixed override or a factor")  # fmt: skip
+    base = None
+    name = s.scenario
+    is_path = name.endswith(".toml") or "/" in name or "\\" in name
+    try:
+        if is_path and base_dir is not None and not Path(name).is_absolute():
+            name = str(base_dir / name)
+        base = load_scenario(name)
+    except ScenarioError as exc:
+        problems.extend(f"study.scenario: {p}" for p in exc.problems)
+    if base is not None and spec.overrides:
+        try:
+            base = base.with_overrides(dict(spec.overrides))
+        except ScenarioError as exc:
+            problems.extend(f"overrides: {p}" for p in exc.problems)
+            base = None
+    n_conditions = s.samples
+    for i, f in enumerate(spec.factor):
+        fp, trial = _factor_problems(i, f, s.mode)
+        problems.extend(fp)
+        if s.mode == "grid" and f.values:
+            n_conditions *= len(f.values)
+        if base is None or fp:
+            continue
+        for v in trial:
+            try:
+                base.replace(f.path, v)
+            except ScenarioError as exc:
+                problems.extend(f"factor[{i}] ({f.path} = {_show(v)}): {p}" for p in exc.problems)
+                break
+    if s.mode == "grid" and not spec.factor:
+        problems.append("factor: no [[factor]] given; expected at least one in grid mode")
+    if n_conditions * len(s.controllers) > MAX_RUNS:
+        problems.append(f"study: {n_conditions} conditions x {len(s.controllers)} controllers; "
+                        f"expected at most {MAX_RUNS} runs")  # fmt: skip
+    if problems:
+        raise StudyError(problems, source=source)
+    return Study(spec, text, base, source)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file (paths in it are relative to its folder)."""
+    p = Path(path)
+    src = str(path)
+    try:
+        if p.is_dir():
+            raise StudyError(["is a directory; expected a study .toml file"], source=src)
+        if p.stat().st_size > (1 << 20):
+            raise StudyError(["larger than 1 MiB; expected a study .toml file"], source=src)
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise StudyError(["no such file"], source=src) from None
+    except UnicodeDecodeError:
+        raise StudyError(["not UTF-8 text; expected a study .toml file"], source=src) from None
+    except OSError as exc:
+        raise StudyError([f"cannot read file: {exc.strerror or exc}"], source=src) from None
+    return parse_study(text, source=src, base_dir=p.resolve().parent)
