@@ -428,7 +428,7 @@ study_app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-app.add_typer(study_app, name="study")
+app.add_typer(study_app, name="study", short_help="Many runs over sampled conditions: run, export, rerun.")
 
 
 @study_app.command("run", short_help="Run (or resume) a study into a folder.")
