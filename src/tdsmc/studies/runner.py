@@ -186,9 +186,11 @@ def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
                 tomls[r.condition] = plan.scenario_of(r).to_toml()
             specs.append({"run_id": r.run_id, "scenario_toml": tomls[r.condition],
                           "controller": r.controller, "n_dof": n_dof})  # fmt: skip
+        # keys equal to the run ids: a resubmitted run is the same task, never a second row
         futures = client.map(run_one, specs, key=[s["run_id"] for s in specs], pure=False)
-        for fut in as_completed(futures):
-            write(fut.result())
-            fut.release()
+        with client.as_current():
+            for fut in as_completed(futures):
+                write(fut.result())
+                fut.release()
     finally:
         client.close()
