@@ -1,0 +1,132 @@
+"""A 1000-run Monte Carlo of the paper scenario through the study runner, against
+``simulate_many`` alone on the same jobs; and the Dask overhead per run.
+
+    python benchmarks/bench_study.py [--samples 250] [--workers N] [--dask-samples 25]
+
+The study is ``studies/montecarlo_paper.toml`` (4 controllers x ``--samples`` conditions of the
+20 s paper scenario, disturbance amplitudes and inertia scale sampled). Measured:
+
+1. ``simulate_many`` alone on the plan's jobs (pre-flight included, no metrics, no store);
+2. the same jobs through ``simulate_many`` followed by ``Result.metrics()`` for each result
+   (what the study must compute anyway);
+3. ``tdsmc.studies.run_study`` into a fresh folder: planning (every condition pre-flighted),
+   the store written once, each run on the local thread pool with its metrics, each row
+   committed in its own transaction.
+
+Targets: (3) at most 10 % over (1), and 1000 runs in at most 30 s on a 2-core machine.
+Then the Dask overhead: a ``distributed.LocalCluster`` (127.0.0.1, one single-threaded worker
+process per CPU) runs a ``--dask-samples`` study, against the local runner on the same study;
+overhead per run = (Dask wall - local wall) / runs (the cluster's start-up excluded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from _common import print_header, verdict
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = ROOT / "studies" / "montecarlo_paper.toml"
+
+
+def _study(samples: int):
+    from tdsmc.studies import parse_study
+
+    text = STUDY.read_text().replace("samples = 250", f"samples = {samples}")
+    return parse_study(text, source=str(STUDY))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=250)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--dask-samples", type=int, default=25)
+    args = ap.parse_args()
+    print_header("bench_study: study runner vs simulate_many, Dask overhead")
+
+    from tdsmc.sim import default_workers, simulate, simulate_many
+    from tdsmc.studies import make_plan, run_study
+
+    workers = args.workers or default_workers()
+    study = _study(args.samples)
+    plan = make_plan(study)
+    jobs = [(plan.scenario_of(r), r.controller) for r in plan.runs]
+    n = len(jobs)
+    print(f"study   : {n} runs ({len(plan.conditions)} conditions x {len(study.controllers)} "
+          f"controllers), 20 s each, {workers} worker threads")  # fmt: skip
+    simulate(jobs[0][0], "proposed")  # warm-up: compile / load the kernels
+
+    t0 = time.perf_counter()
+    res = simulate_many(jobs, n_workers=workers)
+    t_many = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(lambda r: r.metrics(), res))
+    t_metrics = time.perf_counter() - t1
+    del res
+    print(f"simulate_many alone        : {t_many:7.2f} s  ({1e3 * t_many / n:.2f} ms/run)")
+    print(f"  + Result.metrics() each  : {t_many + t_metrics:7.2f} s  (metrics {t_metrics:.2f} s "
+          f"on {workers} threads)")  # fmt: skip
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-study-"))
+    try:
+        t0 = time.perf_counter()
+        s = run_study(study, tmp / "mc", workers=workers, progress=False)
+        t_study = time.perf_counter() - t0
+        assert s.n_planned == n and s.n_run == n, s
+        print(f"tdsmc study run (runner)   : {t_study:7.2f} s  ({1e3 * t_study / n:.2f} ms/run; "
+              f"{s.n_ok} ok, {s.n_failed} failed)")  # fmt: skip
+        over = t_study / t_many - 1
+        print(f"overhead over simulate_many: {100 * over:+.1f} %  (target <= 10 %: "
+              f"{verdict(over <= 0.10)})")  # fmt: skip
+        store = t_study / (t_many + t_metrics) - 1
+        print(f"overhead over simulate_many + metrics (store, planning, scheduling): "
+              f"{100 * store:+.1f} %")  # fmt: skip
+        if n >= 1000:
+            print(f"1000 runs <= 30 s          : {verdict(t_study <= 30.0)}")
+        t0 = time.perf_counter()
+        s2 = run_study(study, tmp / "mc", workers=workers, progress=False)
+        print(f"resume of the complete study: {time.perf_counter() - t0:.2f} s "
+              f"(planning and pre-flight again, {s2.n_run} runs)")  # fmt: skip
+        _dask(args.dask_samples, workers, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _dask(samples: int, workers: int, tmp: Path) -> None:
+    try:
+        from distributed import LocalCluster
+    except ImportError:
+        print("dask    : distributed not installed; skipped")
+        return
+    from tdsmc.studies import run_study
+
+    study = _study(samples)
+    n = samples * len(study.controllers)
+    t0 = time.perf_counter()
+    local = run_study(study, tmp / "local", workers=workers, progress=False)
+    t_local = time.perf_counter() - t0
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address=None)  # fmt: skip
+    try:
+        # warm the workers (imports, kernels loaded from numba's cache) with a one-run study
+        run_study(_study(1), tmp / "warm", scheduler=cluster.scheduler_address, progress=False)
+        t0 = time.perf_counter()
+        remote = run_study(study, tmp / "dask", scheduler=cluster.scheduler_address,
+                           progress=False)  # fmt: skip
+        t_dask = time.perf_counter() - t0
+    finally:
+        cluster.close()
+    assert remote.n_run == n and local.n_run == n
+    print(f"dask    : {n} runs: local runner {t_local:.2f} s, Dask LocalCluster ({workers} "
+          f"processes x 1 thread) {t_dask:.2f} s; overhead "
+          f"{1e3 * (t_dask - t_local) / n:+.2f} ms/run")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
