@@ -359,3 +359,22 @@ def test_rerun_bit_for_bit(tmp_path):
         app, ["study", "rerun", str(out), "c00001-ntsm", "--out", str(tmp_path / "d3")]
     )
     assert r.exit_code == 2 and "did you mean 'c00001-ntsmc'" in r.output
+
+
+def test_overrides_set_fields_not_sections(tmp_path):
+    # unquoted dotted keys are nested tables in TOML: each still sets one field of the base
+    base = tmp_path / "base.toml"
+    base.write_text(tdsmc.load_scenario("paper").with_overrides({"time.substeps": 3}).to_toml())
+    p = tmp_path / "o.toml"
+    p.write_text(
+        '[study]\nscenario = "base.toml"\ncontrollers = ["ctc"]\n[overrides]\n'
+        "time.duration_s = 2.5\nmetrics.rmse_window_s = [2.0, 2.5]\n"
+    )
+    study = load_study(p)
+    assert study.base.time.duration_s == 2.5 and study.base.time.substeps == 3
+
+
+def test_shipped_study_is_valid():
+    study = load_study(Path(SRC).parent / "studies" / "montecarlo_paper.toml")
+    plan = make_plan(study)
+    assert len(plan.runs) == 1000 and study.controllers == ["proposed", "ntsmc", "nftsmc", "gntsmc"]

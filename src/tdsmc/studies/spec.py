@@ -192,6 +192,18 @@ def _factor_problems(i: int, f: Factor, mode: str) -> tuple[list[str], list[Any]
     return out, trial
 
 
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"time": {"duration_s": 2.5}}`` (unquoted dotted keys in TOML) -> ``{"time.duration_s":
+    2.5}``, so that an override sets one field, never a whole section."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def parse_study(text: str, *, source: str | None = None, base_dir: Path | None = None) -> Study:
     """Validate study TOML text; raise one :class:`StudyError` with every problem."""
     try:
@@ -219,7 +231,7 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
     paths = [f.path for f in spec.factor]
     for p in sorted({p for p in paths if paths.count(p) > 1}):
         problems.append(f"factor: path {p!r} given more than once; expected one factor per path")
-    for p in spec.overrides:
+    for p in _flatten(spec.overrides):
         if p in paths:
             problems.append(f"overrides.{p}: also a factor; expected either a fixed override or a factor")  # fmt: skip
     base = None
@@ -233,7 +245,7 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
         problems.extend(f"study.scenario: {p}" for p in exc.problems)
     if base is not None and spec.overrides:
         try:
-            base = base.with_overrides(dict(spec.overrides))
+            base = base.with_overrides(_flatten(spec.overrides))
         except ScenarioError as exc:
             problems.extend(f"overrides: {p}" for p in exc.problems)
             base = None
