@@ -378,3 +378,24 @@ def test_shipped_study_is_valid():
     study = load_study(Path(SRC).parent / "studies" / "montecarlo_paper.toml")
     plan = make_plan(study)
     assert len(plan.runs) == 1000 and study.controllers == ["proposed", "ntsmc", "nftsmc", "gntsmc"]
+
+
+def test_failed_runs_exit_1_and_vector_factor(tmp_path):
+    p = tmp_path / "f.toml"
+    p.write_text(
+        '[study]\ncontrollers = ["proposed"]\nmode = "grid"\n[overrides]\n'
+        '"time.duration_s" = 2.5\n"metrics.rmse_window_s" = [2.0, 2.5]\n'
+        '[[factor]]\npath = "divergence.max_abs_qd_rad_s"\nvalues = [1000.0, 1.0]\n'
+        '[[factor]]\npath = "limits.tau_max"\nvalues = [[35.0, 55.0, 30.0]]\n'
+    )
+    out = tmp_path / "o"
+    r = runner.invoke(app, ["study", "run", str(p), "--out", str(out), "-q"])
+    assert r.exit_code == 1, r.output
+    rows = stored_rows(out)
+    assert rows["c00000-proposed"]["status"] == "ok"
+    bad = rows["c00001-proposed"]
+    assert bad["status"] == "diverged" and bad["t_stop"] > 0 and bad["rmse_1"] is None
+    assert rows["c00000-proposed"]["limits.tau_max"] == "[35.0, 55.0, 30.0]"
+    r = runner.invoke(app, ["study", "rerun", str(out), "c00001-proposed", "--out",
+                            str(tmp_path / "d"), "-q"])  # fmt: skip
+    assert r.exit_code == 1 and "metrics equal the stored row exactly" in r.output

@@ -69,8 +69,12 @@ def result_row(res, n_dof: int) -> dict:
     return row
 
 
-class StoreMismatch(ValueError):
-    """The folder holds a different study."""
+def _cell(v):
+    """A factor value as a column value: numbers and strings as they are, anything else (a
+    vector, a table) as its JSON text (the ``factors`` column has every value as JSON)."""
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    return dumps_strict(v, indent=None)
 
 
 class Store:
@@ -183,7 +187,7 @@ class Store:
             con.executemany(
                 f"INSERT INTO planned VALUES ({marks})",
                 [(r.run_id, r.condition, r.controller, r.seed,
-                  dumps_strict(r.values, indent=None), *(r.values[p] for p in paths))
+                  dumps_strict(r.values, indent=None), *(_cell(r.values[p]) for p in paths))
                  for r in plan.runs],
             )  # fmt: skip
             con.execute("COMMIT")
