@@ -234,6 +234,7 @@ def _run_tests_in_child(src_root: Path, tests: list[str], timeout: float) -> tup
             os.dup2(devnull, 1)
             os.dup2(devnull, 2)
             sys.path.insert(0, str(src_root))
+            os.environ["PYTHONPATH"] = str(src_root)  # for tests that start subprocesses
             import pytest
 
             rc = pytest.main(
