@@ -375,7 +375,8 @@ def test_overrides_set_fields_not_sections(tmp_path):
 
 
 def test_shipped_study_is_valid():
-    study = load_study(Path(SRC).parent / "studies" / "montecarlo_paper.toml")
+    # the repository's studies/ folder (tdsmc itself may be installed elsewhere)
+    study = load_study(Path(__file__).resolve().parent.parent / "studies" / "montecarlo_paper.toml")
     plan = make_plan(study)
     assert len(plan.runs) == 1000 and study.controllers == ["proposed", "ntsmc", "nftsmc", "gntsmc"]
 
