@@ -225,13 +225,14 @@ def test_control_sample_into_equals_control_sample(name):
     s1, s2 = li.state.copy(), li.state.copy()
     io1, io2 = np.zeros((li.n_int, 3)), np.zeros((li.n_int, 3))
     M0, h0 = np.zeros((3, 3)), np.zeros(3)
+    into = sim.control_sample_into_for(li.kernel, li.robot_kind)
     for k, (q, qd, _) in enumerate(random_states(20, 5)):
         q = li.q_ref[k] + 0.01 * q
-        args = (li.kid, li.p, None, li.uses_model, li.scales, li.rp, k * li.K, q, 0.1 * qd,
-                li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max)  # fmt: skip
+        args = (k * li.K, q, 0.1 * qd, li.q_ref[k], li.qd_ref[k], li.qdd_ref[k])
         tc1, ta1, tc2, ta2 = (np.empty(3) for _ in range(4))
-        ok1 = sim.control_sample(*args[:2], s1, *args[3:], tc1, ta1, io1)
-        ok2 = sim.control_sample_into(*args[:2], s2, *args[3:], M0, h0, tc2, ta2, io2)
+        ok1 = sim.control_sample(li, s1, *args, tc1, ta1, io1)
+        ok2 = into(li.p, s2, li.uses_model, li.scales, li.nominal_data, *args, li.tau_max, M0, h0,
+                   tc2, ta2, io2)  # fmt: skip
         assert ok1 == ok2
         for a, b in ((s1, s2), (io1, io2), (tc1, tc2), (ta1, ta2)):
             assert np.array_equal(a, b)
@@ -278,7 +279,7 @@ def test_tabulated_substeps_equal_evaluated_ones(substeps):
 
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_compiled_loop_equals_a_python_loop_over_the_public_pieces(name):
-    """simulate's compiled loop (its own copy of the dispatch on the controller, the tabulated
+    """simulate's compiled loop (the controller's kernel bound into it, the tabulated
     disturbance) against a plain loop of ``control_sample`` and ``plant.rk4_substeps``."""
     sc = short(0.05, **{"time.substeps": 3})
     r = simulate(sc, name)
@@ -290,12 +291,11 @@ def test_compiled_loop_equals_a_python_loop_over_the_public_pieces(name):
     h = li.K / li.substeps
     for k in range(li.q_ref.shape[0]):
         t = k * li.K
-        assert sim.control_sample(li.kid, li.p, state, li.uses_model, li.scales, li.rp, t, q, qd,
-                                  li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, tau_cmd,
-                                  tau_app, io)  # fmt: skip
+        assert sim.control_sample(li, state, t, q, qd, li.q_ref[k], li.qd_ref[k], li.qdd_ref[k],
+                                  tau_cmd, tau_app, io)
         assert np.array_equal(r.q[k], q) and np.array_equal(r.qd[k], qd)
         assert np.array_equal(r.tau_cmd[k], tau_cmd) and np.array_equal(r.tau_applied[k], tau_app)
         for j, sig in enumerate(ctrl.internals):
             assert np.array_equal(r.internals[sig][k], io[j])
-        plant.rk4_substeps(t, q, qd, tau_app, h, li.substeps, li.rp, li.viscous, li.coulomb,
+        plant.rk4_substeps(t, q, qd, tau_app, h, li.substeps, li.plant_model, li.viscous, li.coulomb,
                            li.d_joint, li.d_amp, li.d_omega, li.d_phase)  # fmt: skip

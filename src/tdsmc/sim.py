@@ -8,9 +8,9 @@ At each sample ``t_k = k K`` (``k = 0 .. n-1``):
 3. ``tau_applied_k = sat(tau_cmd_k)`` (eq. 33) is held over ``[t_k, t_k+1)``;
 4. the plant (eq. 25 with friction and disturbance) advances by ``substeps`` RK4 steps.
 
-The loop for the closed-form plant is one compiled function (:func:`run_closed_form`); the
-MuJoCo plant runs the same compiled controller sample (:func:`control_sample_into`) from a
-Python loop around ``mj_step``. :func:`simulate_many` runs many closed loops on all cores.
+The loop is written once (:func:`_closed_loop`) and compiled per controller kernel and robot
+kind (:func:`closed_loop`); the MuJoCo plant runs the same compiled controller sample
+(:func:`control_sample_into_for`) from a Python loop around ``mj_step``. :func:`simulate_many` runs many closed loops on all cores.
 See docs/performance.md for what the compiled loop costs and why it is written as it is.
 """
 
@@ -27,11 +27,6 @@ import numpy as np
 from ._jit import njit, njit_inline
 from .controllers import ControllerParams, resolve
 from .controllers.common import saturate
-from .controllers.ctc import ctc_kernel
-from .controllers.gntsmc import gntsmc_kernel
-from .controllers.nftsmc import nftsmc_kernel
-from .controllers.ntsmc import ntsmc_kernel
-from .controllers.proposed import proposed_kernel
 from .plant import disturbance_table, rk4_substeps_tabulated
 from .reference import initial_state, make_reference
 from .result import Result
@@ -41,26 +36,59 @@ STATUS = {0: "ok", 1: "nonfinite", 2: "diverged", 3: "nonfinite"}
 PLANTS = ("closed-form", "mujoco")
 
 
-@njit_inline
-def _dispatch(kid, p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io):
-    """Run the kernel of controller ``kid`` (its ``kernel_id``). :func:`run_closed_form` has
-    its own copy of this branch (tests/test_jit_equivalence.py checks that they agree)."""
-    if kid == 0:
-        ctc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 1:
-        proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 2:
-        ntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 3:
-        nftsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 4:
-        gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+# ----------------------------------------------------------------- one loop, specialised
+#
+# The closed loop is written once, as the plain-Python template :func:`_closed_loop` below. It
+# calls three functions by global name: ``KERNEL`` (the controller's compiled law,
+# ``ControllerParams.kernel``), ``NOMINAL_MODEL`` (the nominal M0, h0 of the model-based laws)
+# and ``PLANT_SUBSTEPS`` (the plant's RK4 substeps over one sample). :func:`closed_loop` binds
+# them and compiles one copy of the template per (controller kernel, robot kind): numba inlines
+# the three functions into that copy, so there is no branch on the controller at run time and
+# nothing to edit here when a controller or a robot kind is added (docs/extending.md).
+#
+# Why not pass the kernel as an argument? Numba accepts a compiled function as an argument
+# (and as a closure variable), but then its on-disk cache never hits: the cache key holds the
+# function's type, whose identity differs in every process, so every process would recompile
+# the loop (10-30 s). Binding by global name under a distinct ``__qualname__`` per
+# specialisation gives each copy its own cache entry, which loads in milliseconds.
+
+
+def _source_tag(fn) -> str:
+    """A name for ``fn`` usable in a file name: module, name and a hash of its module's source
+    (tdsmc's cache directory is already keyed by its own sources; the hash covers a
+    controller registered from another package, whose edits would otherwise go unseen)."""
+    import hashlib
+    import inspect
+
+    py = getattr(fn, "py_func", fn)
+    try:
+        src = inspect.getsource(inspect.getmodule(py)).encode()
+    except (OSError, TypeError):  # pragma: no cover - no source (interactive definitions)
+        src = repr(py.__code__.co_code).encode()
+    mod = py.__module__.replace(".", "_")
+    return f"{mod}_{py.__name__}_{hashlib.sha256(src).hexdigest()[:10]}"
+
+
+def _specialise(template, tag: str, compile_with, **bindings):
+    """A compiled copy of the plain function ``template`` in which the global names of
+    ``bindings`` refer to the given objects; ``tag`` makes its numba cache entry its own."""
+    import types
+
+    glb = dict(template.__globals__)
+    glb.update(bindings)
+    fn = types.FunctionType(template.__code__, glb, template.__name__, template.__defaults__,
+                            template.__closure__)  # fmt: skip
+    fn.__qualname__ = f"{template.__qualname__}__{tag}"
+    fn.__module__ = template.__module__
+    fn.__doc__ = template.__doc__
+    return compile_with(fn)
 
 
 @njit_inline
 def nominal_model(scales, rp, q, qd, M0, h0):
     """Fill ``M0 = s_M M(q)`` and ``h0 = s_C C(q, qd) qd + s_G G(q)`` (the nominal J0 and
-    V0 qd + G0 of the model-based laws) in place, ``scales = (s_M, s_C, s_G)``."""
+    V0 qd + G0 of the model-based laws) in place, ``scales = (s_M, s_C, s_G)``; the FARA AT2's
+    closed form (``rp`` its parameter vector)."""
     m00, m11, m12, m22, c0, c1, c2, g1, g2 = _fara.dynamics_scalars(
         _fara.as3(q), _fara.as3(qd), _fara.rp_tuple(rp)
     )
@@ -79,61 +107,30 @@ def nominal_model(scales, rp, q, qd, M0, h0):
     h0[2] = s_c * c2 + s_g * g2
 
 
-@njit_inline
-def control_sample_into(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref, qdd_ref,
-                        tau_max, M0, h0, tau_cmd, tau_app, io):  # fmt: skip
-    """:func:`control_sample` with caller-provided ``M0`` (n, n) and ``h0`` (n) work arrays.
-
-    For a law that uses the nominal model they are overwritten with it; otherwise they are
-    passed to the kernel as they are (the simulator keeps them at zero). Allocates nothing.
-    """
-    n = q.shape[0]
-    if uses_model:
-        nominal_model(scales, rp, q, qd, M0, h0)
-    _dispatch(kid, p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_cmd, io)
-    for i in range(n):
-        if not np.isfinite(tau_cmd[i]):
-            return False
-    saturate(tau_cmd, tau_max, tau_app)
-    return True
+#: robot kind -> (nominal-model function, plant-substeps function) bound into the loop. Each
+#: pair shares one calling convention: ``NOMINAL_MODEL(scales, model, q, qd, M0, h0)`` and
+#: ``PLANT_SUBSTEPS(k, q, qd, tau_applied, h, substeps, model, viscous, coulomb, dist)`` with
+#: ``model`` the robot's data as the loop receives it (the FARA AT2's parameter vector, or the
+#: tuple of arrays of a general tree, :mod:`tdsmc.plant`).
+ROBOT_KINDS: dict[str, tuple] = {
+    "fara_at2": (nominal_model, rk4_substeps_tabulated),
+}
 
 
-@njit
-def control_sample(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref, qdd_ref,
-                   tau_max, tau_cmd, tau_app, io):  # fmt: skip
-    """One controller sample with the nominal model (J0 = s_M M, V0 qd + G0 = s_C C qd + s_G G)
-    evaluated when the law needs it, followed by saturation (eq. 33). Returns False when the
-    commanded torque is not finite."""
-    n = q.shape[0]
-    M0 = np.zeros((n, n))
-    h0 = np.zeros(n)
-    return control_sample_into(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref,
-                               qdd_ref, tau_max, M0, h0, tau_cmd, tau_app, io)  # fmt: skip
+def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, q0, qd0, q_ref, qd_ref,
+                 qdd_ref, K, substeps, tau_max, viscous, coulomb, dist, max_q, max_qd, out_q,
+                 out_qd, out_tau_cmd, out_tau_app, out_int):  # fmt: skip
+    """The whole closed loop; returns ``(status_code, n_valid)``.
 
-
-@njit_inline
-def _state_status(q, qd, max_q, max_qd):
-    for i in range(q.shape[0]):
-        if not (np.isfinite(q[i]) and np.isfinite(qd[i])):
-            return 1
-        if abs(q[i]) > max_q or abs(qd[i]) > max_qd:
-            return 2
-    return 0
-
-
-@njit
-def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_ref, qdd_ref, K,
-                    substeps, tau_max, viscous, coulomb, dist, max_q, max_qd, out_q, out_qd,
-                    out_tau_cmd, out_tau_app, out_int):  # fmt: skip
-    """The whole closed loop on the closed-form plant; returns ``(status_code, n_valid)``.
-
-    ``dist`` is the disturbance at the RK4 stage times, :func:`tdsmc.plant.disturbance_table`.
+    ``plant_model`` is the true plant's data, ``nominal_data`` the model-based laws' nominal
+    model (``scales`` = (s_M, s_C, s_G) applied to it); ``dist`` the disturbance at the RK4
+    stage times, :func:`tdsmc.plant.disturbance_table`.
 
     Writes samples ``0 .. n_valid-1`` of the output arrays (``out_int`` has shape
     ``(n_internals, n_steps, n)``, one contiguous block per internal signal); status 0 ok,
     1 non-finite state, 2 diverged state, 3 non-finite controller output (at sample ``n_valid``).
-    Allocates only a few work vectors: the plant and the nominal model run on tuples in
-    registers (:mod:`tdsmc.plant`), and the glue functions are inlined.
+    Allocates only a few work vectors; the controller kernel, the nominal model and the plant
+    are inlined (see :func:`closed_loop`).
     """
     n_steps = q_ref.shape[0]
     n = q0.shape[0]
@@ -159,19 +156,8 @@ def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_re
             qdr[i] = qd_ref[k, i]
             qddr[i] = qdd_ref[k, i]
         if uses_model:
-            nominal_model(scales, rp, q, qd, M0, h0)
-        # the dispatch of _dispatch, written out: numba inlines each kernel here directly, without
-        # the extra reference counting of inlining _dispatch's own array parameters (~7 %)
-        if kid == 0:
-            ctc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 1:
-            proposed_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 2:
-            ntsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 3:
-            nftsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 4:
-            gntsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
+            NOMINAL_MODEL(scales, nominal_data, q, qd, M0, h0)  # noqa: F821 (bound per copy)
+        KERNEL(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)  # noqa: F821
         bad = False
         for i in range(n):
             if not np.isfinite(tau_cmd[i]):
@@ -188,20 +174,95 @@ def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_re
                 out_int[j, k, i] = io[j, i]
         if k == n_steps - 1:
             break
-        rk4_substeps_tabulated(k, q, qd, tau_app, h, substeps, rp, viscous, coulomb, dist)
+        PLANT_SUBSTEPS(k, q, qd, tau_app, h, substeps, plant_model, viscous, coulomb, dist)  # noqa: F821
     return 0, n_steps
+
+
+def _control_sample_into(p, state, uses_model, scales, nominal_data, t, q, qd, q_ref, qd_ref,
+                         qdd_ref, tau_max, M0, h0, tau_cmd, tau_app, io):  # fmt: skip
+    """One controller sample with caller-provided ``M0`` (n, n) and ``h0`` (n) work arrays:
+    the nominal model (J0 = s_M M, V0 qd + G0 = s_C C qd + s_G G) when the law uses it, the
+    law, saturation (eq. 33). Returns False when the commanded torque is not finite.
+
+    For a law that uses the nominal model ``M0, h0`` are overwritten with it; otherwise they
+    are passed to the kernel as they are (the simulator keeps them at zero). Allocates nothing.
+    """
+    n = q.shape[0]
+    if uses_model:
+        NOMINAL_MODEL(scales, nominal_data, q, qd, M0, h0)  # noqa: F821 (bound per copy)
+    KERNEL(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_cmd, io)  # noqa: F821
+    for i in range(n):
+        if not np.isfinite(tau_cmd[i]):
+            return False
+    saturate(tau_cmd, tau_max, tau_app)
+    return True
+
+
+_LOOPS: dict = {}
+
+
+def _bound(template, kernel, robot_kind: str, compile_with):
+    key = (template.__name__, kernel, robot_kind)
+    fn = _LOOPS.get(key)
+    if fn is None:
+        try:
+            nominal, substeps_fn = ROBOT_KINDS[robot_kind]
+        except KeyError:
+            raise ValueError(
+                f"robot kind: got {robot_kind!r}; expected one of {', '.join(ROBOT_KINDS)}"
+            ) from None
+        tag = f"{_source_tag(kernel)}__{robot_kind}"
+        fn = _specialise(template, tag, compile_with, KERNEL=kernel, NOMINAL_MODEL=nominal,
+                         PLANT_SUBSTEPS=substeps_fn)  # fmt: skip
+        _LOOPS[key] = fn
+    return fn
+
+
+def closed_loop(kernel, robot_kind: str = "fara_at2"):
+    """The compiled closed loop for controller ``kernel`` on a robot of kind ``robot_kind``
+    (:data:`ROBOT_KINDS`): :func:`_closed_loop` with the three functions bound, compiled on
+    first use (or loaded from numba's cache) and kept for the process."""
+    return _bound(_closed_loop, kernel, robot_kind, njit)
+
+
+def control_sample_into_for(kernel, robot_kind: str = "fara_at2"):
+    """The compiled :func:`_control_sample_into` for ``kernel`` (used by the MuJoCo loop)."""
+    return _bound(_control_sample_into, kernel, robot_kind, njit)
+
+
+def control_sample(li, state, t, q, qd, q_ref, qd_ref, qdd_ref, tau_cmd, tau_app, io):
+    """One controller sample of the loop prepared in ``li`` (:func:`prepare`), from Python:
+    the nominal model when the law uses it, the law, saturation (eq. 33). Updates ``state``
+    and writes ``tau_cmd``, ``tau_app``, ``io`` in place; returns False when the commanded
+    torque is not finite."""
+    n = q.shape[0]
+    fn = control_sample_into_for(li.kernel, li.robot_kind)
+    return fn(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd, q_ref, qd_ref,
+              qdd_ref, li.tau_max, np.zeros((n, n)), np.zeros(n), tau_cmd, tau_app, io)  # fmt: skip
+
+
+@njit_inline
+def _state_status(q, qd, max_q, max_qd):
+    for i in range(q.shape[0]):
+        if not (np.isfinite(q[i]) and np.isfinite(qd[i])):
+            return 1
+        if abs(q[i]) > max_q or abs(qd[i]) > max_qd:
+            return 2
+    return 0
 
 
 @dataclass(frozen=True)
 class LoopInputs:
     """Everything the compiled loop needs, prepared from a scenario and a controller."""
 
-    kid: int
+    kernel: object
     p: np.ndarray
     state: np.ndarray
     uses_model: bool
     scales: np.ndarray
-    rp: np.ndarray
+    robot_kind: str
+    plant_model: object
+    nominal_data: object
     q0: np.ndarray
     qd0: np.ndarray
     q_ref: np.ndarray
@@ -234,16 +295,20 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
     else:
         u = scenario.uncertainty
         scales = np.array([u.inertia_scale, u.coriolis_scale, u.gravity_scale], dtype=np.float64)
+    if controller.model_terms == "gravity":  # M0 = 0, h0 = G0 (0 * x is exactly 0 or -0)
+        scales = np.array([0.0, 0.0, scales[2]])
     viscous, coulomb = scenario.friction_arrays()
     d_joint, d_amp, d_omega, d_phase = scenario.disturbance_arrays()
     q0, qd0 = initial_state(scenario, ref)
     return LoopInputs(
-        kid=controller.kernel_id,
+        kernel=type(controller).kernel,
         p=controller.pack(n, K, tau_max),
         state=controller.init(n),
         uses_model=bool(controller.uses_model),
         scales=scales,
-        rp=robot.rp,
+        robot_kind="fara_at2",
+        plant_model=robot.rp,
+        nominal_data=robot.rp,
         q0=q0,
         qd0=qd0,
         q_ref=ref.q,
@@ -292,10 +357,11 @@ def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
     if dist is None:
         dist = stage_disturbances(li)
     out = _alloc(li)
-    code, n_valid = run_closed_form(
-        li.kid, li.p, li.state.copy(), li.uses_model, li.scales, li.rp, li.q0, li.qd0, li.q_ref,
-        li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous, li.coulomb, dist,
-        li.max_q, li.max_qd, *out,
+    loop = closed_loop(li.kernel, li.robot_kind)
+    code, n_valid = loop(
+        li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data, li.q0,
+        li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous,
+        li.coulomb, dist, li.max_q, li.max_qd, *out,
     )  # fmt: skip
     return code, n_valid, out
 
@@ -312,14 +378,15 @@ def _run_mujoco(li: LoopInputs, robot_params):
     tau_cmd, tau_app = np.empty(n), np.empty(n)
     M0, h0 = np.zeros((n, n)), np.zeros(n)
     io = np.zeros((li.n_int, n))
+    sample = control_sample_into_for(li.kernel, li.robot_kind)
     for k in range(n_steps):
         t = k * li.K
         st = _state_status(q, qd, li.max_q, li.max_qd)
         if st != 0:
             return st, k, (out_q, out_qd, out_tc, out_ta, out_int)
-        ok = control_sample_into(li.kid, li.p, state, li.uses_model, li.scales, li.rp, t, q, qd,
-                                 li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0,
-                                 tau_cmd, tau_app, io)  # fmt: skip
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
+                    tau_app, io)  # fmt: skip
         if not ok:
             return 3, k, (out_q, out_qd, out_tc, out_ta, out_int)
         out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io

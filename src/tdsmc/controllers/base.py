@@ -52,10 +52,11 @@ class ControllerParams(BaseModel):
 
     #: name used by the CLI and :func:`tdsmc.simulate`
     name: ClassVar[str] = ""
-    #: the kernel's index in the simulator's dispatch
-    kernel_id: ClassVar[int] = -1
     #: True when the law uses the nominal model (J0, V0, G0)
     uses_model: ClassVar[bool] = False
+    #: which nominal terms the simulator passes when ``uses_model``: ``"full"`` (``M0 = J0``,
+    #: ``h0 = V0 qd + G0``) or ``"gravity"`` (``M0 = 0``, ``h0 = G0``)
+    model_terms: ClassVar[str] = "full"
     #: names of the per-joint internal signals the kernel writes, in order
     internals: ClassVar[tuple[str, ...]] = ()
 

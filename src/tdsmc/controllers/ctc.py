@@ -24,7 +24,6 @@ class CTCParams(ControllerParams):
     """Computed torque: ``Kp`` (1/s^2) and ``Kd`` (1/s); default critically damped at 20 rad/s."""
 
     name: ClassVar[str] = "ctc"
-    kernel_id: ClassVar[int] = 0
     uses_model: ClassVar[bool] = True
     internals: ClassVar[tuple[str, ...]] = ()
 

@@ -37,7 +37,6 @@ class GNTSMCParams(ControllerParams):
     """GNTSMC parameters; defaults are the paper's Table 1."""
 
     name: ClassVar[str] = "gntsmc"
-    kernel_id: ClassVar[int] = 4
     uses_model: ClassVar[bool] = True
     internals: ClassVar[tuple[str, ...]] = ("s", "integral")
 

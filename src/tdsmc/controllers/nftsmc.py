@@ -26,7 +26,6 @@ class NFTSMCParams(ControllerParams):
     """NFTSMC parameters; defaults are the paper's Table 1."""
 
     name: ClassVar[str] = "nftsmc"
-    kernel_id: ClassVar[int] = 3
     uses_model: ClassVar[bool] = True
     internals: ClassVar[tuple[str, ...]] = ("s",)
 

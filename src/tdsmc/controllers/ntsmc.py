@@ -28,7 +28,6 @@ class NTSMCParams(ControllerParams):
     """NTSMC parameters; defaults are the paper's Table 1 (zeta1 = 7, zeta2 = 5)."""
 
     name: ClassVar[str] = "ntsmc"
-    kernel_id: ClassVar[int] = 2
     uses_model: ClassVar[bool] = True
     internals: ClassVar[tuple[str, ...]] = ("s",)
 

@@ -72,7 +72,6 @@ class ProposedParams(ControllerParams):
     """
 
     name: ClassVar[str] = "proposed"
-    kernel_id: ClassVar[int] = 1
     uses_model: ClassVar[bool] = False
     internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi")
 
