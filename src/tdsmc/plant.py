@@ -26,6 +26,7 @@ import numpy as np
 from ._jit import njit, njit_inline
 from .robots import fara_at2 as _fara
 from .robots.fara_at2 import as3
+from .robots.rbd import aba_into as _rbd_aba
 
 
 @njit
@@ -184,23 +185,26 @@ def rk4_substeps(t, q, qd, tau_applied, h, substeps, rp, viscous, coulomb, d_joi
 
 
 @njit
-def disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase):
-    """tau_d at every RK4 stage time of a run, shape ``(n_steps - 1, substeps, 3, 3)``.
+def disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase, n_dof=3):
+    """tau_d at every RK4 stage time of a run, shape ``(n_steps - 1, substeps, 3, n_dof)``.
 
     ``out[k, j, s]`` is tau_d at the start (s = 0), middle (1) and end (2) of substep ``j`` of
     sample ``k`` (``t = k K``, ``h = K / substeps``): the values :func:`rk4_substeps` computes,
-    to the bit. The disturbance is an exogenous signal, so it can be tabulated once per
-    scenario and reused by every run (see :func:`rk4_substeps_tabulated`).
+    to the bit (each joint's terms are added in the order given, from 0.0). The disturbance is
+    an exogenous signal, so it can be tabulated once per scenario and reused by every run (see
+    :func:`rk4_substeps_tabulated`, :func:`rk4_substeps_tree`).
     """
     h = K / substeps
-    out = np.empty((max(n_steps - 1, 0), substeps, 3, 3))
+    out = np.zeros((max(n_steps - 1, 0), substeps, 3, n_dof))
     for k in range(n_steps - 1):
         t = k * K
         for j in range(substeps):
-            stages = _substep_disturbance(t, j, h, d_joint, d_amp, d_omega, d_phase)
+            t_j = t + j * h
             for s in range(3):
-                for i in range(3):
-                    out[k, j, s, i] = stages[s][i]
+                ts = t_j if s == 0 else (t_j + 0.5 * h if s == 1 else t_j + h)
+                for m in range(d_joint.shape[0]):
+                    out[k, j, s, d_joint[m]] += _disturbance_term(ts, d_amp[m], d_omega[m],
+                                                                  d_phase[m])  # fmt: skip
     return out
 
 
@@ -222,3 +226,118 @@ def rk4_substeps_tabulated(k, q, qd, tau_applied, h, substeps, rp, viscous, coul
     for i in range(3):
         q[i] = qt[i]
         qd[i] = vt[i]
+
+
+# ------------------------------------------------------------------- any arm: a compiled tree
+#
+# The plant of every robot but the paper's closed form: eq. (25) with M, C qd + G from the
+# compiled articulated-body algorithm of :mod:`tdsmc.robots.rbd` (built from the Pinocchio
+# model), the same friction, disturbance table, zero-order hold and RK4 tableau as above, on
+# preallocated arrays. ``model`` is the tuple :func:`tree_plant_data` builds.
+
+#: rows of the scratch array of :func:`tree_plant_data`
+(_R_U, _R_K1, _R_K2, _R_K3, _R_K4, _R_V2, _R_V3, _R_V4, _R_Q) = range(9)
+N_SCRATCH = 9
+
+
+def tree_plant_data(rbd_model) -> tuple:
+    """``(rb, work, scratch)``: the arrays of :func:`rk4_substeps_tree` for an
+    :class:`~tdsmc.robots.rbd.RBDModel` (fresh work arrays: one per concurrent run)."""
+    from .robots import rbd
+
+    n = rbd_model.n_dof
+    return (rbd_model.arrays(), rbd.make_work(rbd_model), np.zeros((N_SCRATCH, n)))
+
+
+@njit_inline
+def _accel_tree(rb, work, q, v, tau, dist, k, j, s, viscous, coulomb, u, out):
+    """qdd of eq. (25) into ``out`` (ABA), with tau_d read from ``dist[k, j, s]``."""
+    n = q.shape[0]
+    for i in range(n):
+        u[i] = tau[i] - dist[k, j, s, i] - _friction1(v[i], viscous[i], coulomb[i])
+    _rbd_aba(rb, q, v, u, out, work)
+
+
+@njit_inline
+def rk4_substeps_tree(k, q, qd, tau_applied, h, substeps, model, viscous, coulomb, dist):
+    """``substeps`` RK4 steps of eq. (25) for sample ``k`` on a compiled tree (``model`` from
+    :func:`tree_plant_data`), ``q, qd`` advanced in place; the tableau of :func:`_rk4`."""
+    rb = model[0]
+    work = model[1]
+    sc = model[2]
+    n = q.shape[0]
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for j in range(substeps):
+        _accel_tree(rb, work, q, qd, tau_applied, dist, k, j, 0, viscous, coulomb, sc[_R_U],
+                    sc[_R_K1])  # fmt: skip
+        for i in range(n):
+            sc[_R_Q, i] = q[i] + hh * qd[i]
+            sc[_R_V2, i] = qd[i] + hh * sc[_R_K1, i]
+        _accel_tree(rb, work, sc[_R_Q], sc[_R_V2], tau_applied, dist, k, j, 1, viscous, coulomb,
+                    sc[_R_U], sc[_R_K2])  # fmt: skip
+        for i in range(n):
+            sc[_R_Q, i] = q[i] + hh * sc[_R_V2, i]
+            sc[_R_V3, i] = qd[i] + hh * sc[_R_K2, i]
+        _accel_tree(rb, work, sc[_R_Q], sc[_R_V3], tau_applied, dist, k, j, 1, viscous, coulomb,
+                    sc[_R_U], sc[_R_K3])  # fmt: skip
+        for i in range(n):
+            sc[_R_Q, i] = q[i] + h * sc[_R_V3, i]
+            sc[_R_V4, i] = qd[i] + h * sc[_R_K3, i]
+        _accel_tree(rb, work, sc[_R_Q], sc[_R_V4], tau_applied, dist, k, j, 2, viscous, coulomb,
+                    sc[_R_U], sc[_R_K4])  # fmt: skip
+        for i in range(n):
+            q[i] = q[i] + h6 * (qd[i] + 2.0 * sc[_R_V2, i] + 2.0 * sc[_R_V3, i] + sc[_R_V4, i])
+            qd[i] = qd[i] + h6 * (sc[_R_K1, i] + 2.0 * sc[_R_K2, i] + 2.0 * sc[_R_K3, i]
+                                  + sc[_R_K4, i])  # fmt: skip
+
+
+def true_plant(robot, uncertainty):
+    """The :class:`~tdsmc.robots.rbd.RBDModel` of the simulated plant: ``robot.rbd`` changed by
+    the scenario's ``[uncertainty]`` plant fields (:class:`~tdsmc.scenario.UncertaintySection`).
+
+    * every body: mass ``m' = s_m m`` with the centre of mass ``c`` kept, rotational inertia
+      about the centre ``I_c' = s_I I_c`` (so about the frame origin
+      ``I_c' + m' (|c|^2 1 - c c^T)``);
+    * the payload: a point mass ``m_p`` with principal inertia ``diag(I_p)`` about its centre,
+      at ``payload_com_m`` in the end-effector frame, added to the body that frame is attached
+      to (through the frame's placement in that body);
+    * ``armature`` added to the model's own.
+
+    The damping is added to the viscous friction by :func:`tdsmc.sim.prepare`.
+    """
+    m0 = robot.rbd
+    s_m = float(uncertainty.link_mass_scale)
+    s_i = float(uncertainty.link_inertia_scale)
+    mass = np.array(m0.mass, dtype=np.float64)
+    lever = np.array(m0.lever, dtype=np.float64)
+    inertia = np.array(m0.inertia, dtype=np.float64)
+    eye = np.eye(3)
+    for b in range(m0.n_dof):
+        m = mass[b]
+        c = lever[b] / m if m > 0 else np.zeros(3)
+        shift = m * (c @ c * eye - np.outer(c, c))
+        i_c = inertia[b] - shift
+        mass[b] = s_m * m
+        lever[b] = s_m * m * c
+        inertia[b] = s_i * i_c + s_m * shift
+    m_p = float(uncertainty.payload_kg)
+    if m_p > 0.0:
+        body, rot, trans = _ee_placement(robot)
+        c = rot @ np.asarray(uncertainty.payload_com_m, dtype=np.float64) + trans
+        i_p = rot @ np.diag(np.asarray(uncertainty.payload_inertia_kgm2, dtype=np.float64)) @ rot.T
+        mass[body] += m_p
+        lever[body] += m_p * c
+        inertia[body] += i_p + m_p * (c @ c * eye - np.outer(c, c))
+    armature = np.asarray(m0.armature, dtype=np.float64) + np.asarray(uncertainty.armature,
+                                                                       dtype=np.float64)  # fmt: skip
+    return m0.replace(mass=mass, lever=lever, inertia=inertia, armature=armature)
+
+
+def _ee_placement(robot):
+    """(body index, rotation, translation) of the robot's end-effector frame in its body."""
+    pm = robot.pin_model
+    fid = pm.getFrameId(robot.ee_frame)
+    frame = pm.frames[fid]
+    joint = frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent
+    return int(joint) - 1, np.array(frame.placement.rotation), np.array(frame.placement.translation)

@@ -1,4 +1,12 @@
-"""The desired trajectory: the scenario's Cartesian path and its joint-space image.
+"""The desired trajectory: the scenario's Cartesian path and its joint-space image, or a
+joint-space task (any robot).
+
+**Joint-space task** (``[joint_reference]``, the default of every robot but the FARA AT2):
+``q_i = center_i + amplitude_i sin(omega_i t + phase_i)``, ``qd``, ``qdd`` its analytic
+derivatives (:func:`joint_path`); :func:`default_joint_task` chooses one inside a robot's limits
+and :func:`robot_defaults` the rest of a robot's default scenario.
+
+**Cartesian path** (``[reference]``, the FARA AT2):
 
 Section 4 of the paper defines the tool-point path ``X_d = 0.43 + 0.02 sin t``,
 ``Y_d = 0.1 sin t``, ``Z_d = 0.26 + 0.1 cos 0.5t`` and states that "using inverse kinematics,
@@ -25,14 +33,18 @@ import numpy as np
 
 from ._jit import njit
 from .robots import fara_at2 as _fara
-from .scenario import ReferenceSection, Scenario
+from .scenario import JointReferenceSection, ReferenceSection, Scenario
 
 __all__ = [
     "SINGULAR_DET_TOL",
     "Reference",
     "cartesian_path",
+    "check_joint_task",
+    "default_joint_task",
     "initial_state",
+    "joint_path",
     "make_reference",
+    "robot_defaults",
 ]
 
 #: |det Jv| (m^3) below which a reference point is treated as singular. For the FARA AT2
@@ -47,8 +59,9 @@ _OK, _OUT_OF_REACH, _SINGULAR, _JUMP = 0, 1, 2, 3
 class Reference:
     """Desired trajectory sampled on the scenario's time grid (read-only float64 arrays).
 
-    ``t`` has shape (n,); ``x, xd, xdd`` (Cartesian tool point, m) and ``q, qd, qdd`` (joints,
-    rad) have shape (n, 3), row k at time ``t[k]``.
+    ``t`` has shape (n,); ``x, xd, xdd`` (Cartesian tool point, m) have shape (n, 3) for a
+    Cartesian path and (n, 0) for a joint-space task; ``q, qd, qdd`` (joints, rad) have shape
+    (n, n_dof), row k at time ``t[k]``.
     """
 
     t: np.ndarray
@@ -200,16 +213,174 @@ def _cached(time_key, spec: ReferenceSection, robot_key, elbow: int) -> Referenc
     return Reference(t=t, x=x, xd=xd, xdd=xdd, q=q, qd=qd, qdd=qdd)
 
 
+def joint_path(t: np.ndarray | float, spec: JointReferenceSection):
+    """``q_i = center_i + amplitude_i sin(omega_i t + phase_i)`` and its first two derivatives;
+    ``t`` of shape (n,) gives arrays of shape (n, n_dof)."""
+    tt = np.asarray(t, dtype=np.float64)
+    c = np.asarray(spec.center_rad, dtype=np.float64)
+    amp = np.asarray(spec.amplitude_rad, dtype=np.float64)
+    w = np.asarray(spec.omega_rad_s, dtype=np.float64)
+    ph = np.asarray(spec.phase_rad, dtype=np.float64)
+    arg = tt[..., None] * w + ph
+    s, co = np.sin(arg), np.cos(arg)
+    return c + amp * s, amp * w * co, -amp * w * w * s
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_joint(time_key, spec: JointReferenceSection) -> Reference:
+    duration, sample_time, n_steps = time_key
+    t = np.arange(n_steps, dtype=np.float64) * sample_time
+    q, qd, qdd = (np.ascontiguousarray(a) for a in joint_path(t, spec))
+    empty = np.zeros((n_steps, 0))
+    return Reference(t=t, x=empty, xd=empty.copy(), xdd=empty.copy(), q=q, qd=qd, qdd=qdd)
+
+
 def make_reference(scenario: Scenario) -> Reference:
     """Sample the scenario's path on its time grid and map it to joint space (analytic).
 
     Raises ``ValueError`` naming the time if the path leaves the workspace or comes within
     :data:`SINGULAR_DET_TOL` of a singularity. Results are cached per (time grid, path, robot);
-    the returned arrays are read-only, so sharing them is safe.
+    the returned arrays are read-only, so sharing them is safe. A ``[joint_reference]`` task is
+    sampled directly (:func:`joint_path`).
     """
-    robot = scenario.robot_model()
     time_key = (scenario.time.duration_s, scenario.time.sample_time_s, scenario.n_steps)
+    if scenario.joint_reference is not None:
+        return _cached_joint(time_key, scenario.joint_reference)
+    robot = scenario.robot_model()
     return _cached(time_key, scenario.reference, tuple(robot.rp.tolist()), robot.elbow)
+
+
+# ------------------------------------------------------------------ default tasks of a robot
+
+#: Default joint task: frequency of joint i (rad/s), different for every joint.
+def _task_omega(i: int) -> float:
+    return 0.6 + 0.2 * i
+
+
+#: Fractions of the default task: amplitude <= TASK_RANGE_FRACTION of half the joint's range,
+#: <= TASK_MAX_AMPLITUDE rad, and peak speed amplitude * omega <= TASK_SPEED_FRACTION of the
+#: joint's velocity limit.
+TASK_RANGE_FRACTION = 0.25
+TASK_MAX_AMPLITUDE = 0.5
+TASK_SPEED_FRACTION = 0.5
+#: The paper's initial offset q(0) - q_d(0) (section 4), repeated over the joints.
+PAPER_OFFSET = (0.15, -0.08, 0.10)
+
+
+def _finite_range(robot):
+    lo = np.asarray(robot.position_lower, dtype=np.float64)
+    hi = np.asarray(robot.position_upper, dtype=np.float64)
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    lo = np.where(bounded, lo, -math.pi)
+    hi = np.where(bounded, hi, math.pi)
+    return lo, hi
+
+
+def default_joint_task(robot) -> dict:
+    """The default task of ``robot`` (a :class:`~tdsmc.robots.loader.Robot`): joint ``i`` follows
+    ``center_i + amplitude_i sin(omega_i t)`` with ``center_i`` the middle of its range (an
+    unbounded joint: 0), ``omega_i = 0.6 + 0.2 i`` rad/s and ``amplitude_i`` the smallest of
+    a quarter of half its range, 0.5 rad and half its velocity limit over ``omega_i``."""
+    lo, hi = _finite_range(robot)
+    vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
+    n = robot.n_dof
+    omega = np.array([round(_task_omega(i), 6) for i in range(n)])
+    amp = np.minimum(TASK_RANGE_FRACTION * 0.5 * (hi - lo), TASK_MAX_AMPLITUDE)
+    amp = np.where(np.isfinite(vmax) & (vmax > 0), np.minimum(amp, TASK_SPEED_FRACTION * vmax / omega),
+                   amp)  # fmt: skip
+    return {
+        "center_rad": [round(float(x), 6) for x in 0.5 * (lo + hi)],
+        "amplitude_rad": [round(float(x), 6) for x in amp],
+        "omega_rad_s": [float(x) for x in omega],
+        "phase_rad": [0.0] * n,
+    }
+
+
+def robot_defaults(section) -> dict[str, dict]:
+    """Every robot-dependent field of a scenario for the robot of ``section`` (a
+    :class:`~tdsmc.scenario.RobotSection`), as scenario sections:
+
+    * ``limits.tau_max``: the robot's effort limits;
+    * ``joint_reference``: :func:`default_joint_task`;
+    * ``initial``: the paper's offset (0.15, -0.08, 0.10) rad repeated over the joints, at rest;
+    * ``friction`` and ``disturbance`` as accelerations of each joint's effective inertia
+      ``m_i = 1 / (M^-1)_ii`` at the task's centre (the inertia the joint feels with the others
+      free), of the paper's size on the FARA AT2 (whose friction and disturbance are 1-7 rad/s^2
+      of its inertia): viscous ``1.0 m_i`` N·m·s/rad, Coulomb
+      ``0.05 m_i`` N·m, and ``tau_d,i = +-m_i (2 sin 0.5t + 1 sin w_i t)`` N·m with
+      ``w_i = 0.25 (1 + i mod 4)`` rad/s, the sign alternating over the joints;
+    * ``uncertainty``: no damping or armature.
+    """
+    from .scenario import _file_stamp, _load_robot_cached
+
+    robot = _load_robot_cached(section, _file_stamp(section.urdf or section.mjcf))
+    n = robot.n_dof
+    eff = np.asarray(robot.effort_limit, dtype=np.float64)
+    task = default_joint_task(robot)
+    m_ii = 1.0 / np.diag(np.linalg.inv(robot.mass_matrix(np.asarray(task["center_rad"]))))
+    out: dict = {
+        "name": f"{section.display_name}_task",
+        "description": (
+            f"Default task of {section.display_name}: joint-space sinusoids around the middle "
+            "of each joint's range for 20 s at 1 ms, the paper's kind of initial offset, "
+            "friction and disturbance scaled to each joint's inertia (tdsmc.reference."
+            "robot_defaults)."
+        ),
+        "joint_reference": task,
+        "initial": {
+            "q_offset_rad": [PAPER_OFFSET[i % 3] for i in range(n)],
+            "qd_rad_s": [0.0] * n,
+        },
+        "uncertainty": {"damping": [0.0] * n, "armature": [0.0] * n},
+        "friction": {
+            "viscous": [_round(1.0 * m) for m in m_ii],
+            "coulomb": [_round(0.05 * m) for m in m_ii],
+        },
+    }
+    if np.all(np.isfinite(eff) & (eff > 0)):
+        out["limits"] = {"tau_max": [float(x) for x in eff]}
+    terms = []
+    for i in range(n):
+        sign = 1.0 if i % 2 == 0 else -1.0
+        for acc, w in ((2.0, 0.5), (1.0, 0.25 * (1 + i % 4))):
+            terms.append({"joint": i, "amplitude": _round(sign * acc * m_ii[i]), "omega_rad_s": w})
+    out["disturbance"] = {"terms": terms}
+    return out
+
+
+def _round(x: float) -> float:
+    """6 significant digits (defaults that read well in a scenario file)."""
+    return float(f"{float(x):.6g}")
+
+
+def check_joint_task(spec: JointReferenceSection, robot) -> list:
+    """Problems of a joint task for ``robot``, in the scenario's ``(loc, value, expected)`` form:
+    one entry per joint in each field, the path inside the position limits, its speed inside
+    the velocity limits."""
+    n = robot.n_dof
+    problems = []
+    fields = ("center_rad", "amplitude_rad", "omega_rad_s", "phase_rad")
+    for f in fields:
+        v = getattr(spec, f)
+        if len(v) != n:
+            problems.append((("joint_reference", f), v,
+                             f"a list of {n} numbers (one per joint of {robot.name})"))  # fmt: skip
+    if problems:
+        return problems
+    lo = np.asarray(robot.position_lower, dtype=np.float64)
+    hi = np.asarray(robot.position_upper, dtype=np.float64)
+    vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
+    for i, name in enumerate(robot.joint_names):
+        c, a, w = spec.center_rad[i], spec.amplitude_rad[i], spec.omega_rad_s[i]
+        if c - a < lo[i] or c + a > hi[i]:
+            problems.append((("joint_reference", "amplitude_rad", i), a,
+                             f"center +- amplitude inside joint {name}'s limits [{lo[i]:.6g}, "
+                             f"{hi[i]:.6g}] rad (center {c:.6g})"))  # fmt: skip
+        if a * w > vmax[i]:
+            problems.append((("joint_reference", "omega_rad_s", i), w,
+                             f"a peak speed amplitude * omega = {a * w:.6g} rad/s <= joint "
+                             f"{name}'s velocity limit {vmax[i]:.6g} rad/s"))  # fmt: skip
+    return problems
 
 
 def initial_state(scenario: Scenario, reference: Reference) -> tuple[np.ndarray, np.ndarray]:

@@ -28,6 +28,7 @@ torque limits are symmetric, ``tau_min = -tau_max`` (section 4: ``tau_min = [-35
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 import tomllib
@@ -55,6 +56,7 @@ __all__ = [
     "DivergenceSection",
     "FrictionSection",
     "InitialSection",
+    "JointReferenceSection",
     "LimitsSection",
     "MetricsSection",
     "ReferenceSection",
@@ -75,7 +77,7 @@ DEFAULT_SUBSTEPS = 2
 #: (guards against a typo such as ``sample_time_s = 1e-9`` allocating gigabytes).
 MAX_SAMPLES = 100_000_000
 
-#: Number of joints of each robot model a scenario may name.
+#: Number of joints of the closed-form robot models (the others are read from their files).
 ROBOT_N_DOF: dict[str, int] = {"fara_at2": 3}
 
 _INT64_MAX = 2**63 - 1  # TOML integers are 64-bit
@@ -226,11 +228,80 @@ class TimeSection(_Model):
         return self
 
 
-class RobotSection(_Model):
-    """``[robot]``: which manipulator and which inverse-kinematics branch."""
+def _bundled_names() -> tuple[str, ...]:
+    from .robots.loader import BUNDLED
 
-    model: Annotated[Literal["fara_at2"], _Expect("'fara_at2'")] = "fara_at2"
+    return tuple(BUNDLED)
+
+
+class RobotSection(_Model):
+    """``[robot]``: which manipulator (one of ``model``, ``urdf``, ``mjcf``), joints to lock and
+    the FARA AT2's inverse-kinematics branch.
+
+    ``model`` names a bundled robot (``fara_at2``, ``panda``, ``ur5``); ``urdf`` / ``mjcf`` is a
+    path to a file (relative paths in a scenario file are relative to that file).
+    ``locked_joints`` removes joints from the model, each locked at 0 (clipped into its limits).
+    """
+
+    model: Annotated[str | None, _Expect("a bundled robot name")] = "fara_at2"
+    urdf: Annotated[str | None, Field(min_length=1), _Expect("a path to a .urdf file")] = None
+    mjcf: Annotated[str | None, Field(min_length=1), _Expect("a path to an MJCF .xml file")] = None
+    locked_joints: Annotated[
+        tuple[Annotated[str, Field(min_length=1)], ...],
+        BeforeValidator(_as_tuple),
+        _Expect("a list of joint names"),
+    ] = ()
     elbow: Annotated[Literal[-1, 1], _Expect("-1 or 1")] = -1
+
+    @model_validator(mode="before")
+    @classmethod
+    def _file_replaces_model(cls, data: Any) -> Any:
+        # a file given without a model: the model's default ("fara_at2") does not apply
+        if isinstance(data, Mapping) and "model" not in data and (
+            data.get("urdf") is not None or data.get("mjcf") is not None
+        ):
+            data = {**data, "model": None}
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> RobotSection:
+        given = [k for k in ("model", "urdf", "mjcf") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise _Problems(
+                [((), {k: getattr(self, k) for k in given},
+                  "exactly one of robot.model, robot.urdf, robot.mjcf")]  # fmt: skip
+            )
+        names = _bundled_names()
+        if self.model is not None and self.model not in names:
+            import difflib
+
+            close = difflib.get_close_matches(self.model, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise _Problems(
+                [(("model",), self.model, f"one of {', '.join(map(repr, names))}{hint}")]
+            )
+        return self
+
+    @property
+    def source(self) -> str:
+        """The bundled name or the file path."""
+        return self.model or self.urdf or self.mjcf or ""
+
+    @property
+    def display_name(self) -> str:
+        """``model``, or the file's stem."""
+        return self.model or Path(self.urdf or self.mjcf or "robot").stem
+
+
+class JointReferenceSection(_Model):
+    """``[joint_reference]``: a joint-space task, ``q_i(t) = center_i + amplitude_i sin(omega_i t
+    + phase_i)`` (rad), one entry per joint. The default task of every robot but the FARA AT2
+    (see :func:`tdsmc.reference.default_joint_task`)."""
+
+    center_rad: _vec(Finite, what="one per joint")
+    amplitude_rad: _vec(NonNeg, what="one per joint")
+    omega_rad_s: _vec(NonNeg, what="one per joint")
+    phase_rad: _vec(Finite, what="one per joint")
 
 
 class ReferenceSection(_Model):
@@ -290,11 +361,41 @@ class DisturbanceSection(_Model):
 
 
 class UncertaintySection(_Model):
-    """``[uncertainty]``: the baselines' nominal model J0 = s M, V0 = s C, G0 = s G (0.85)."""
+    """``[uncertainty]``: how the model-based laws' nominal model and the true plant differ from
+    the robot as described.
+
+    * Nominal model of the model-based baselines: ``J0 = s_M M``, ``V0 = s_C C``, ``G0 = s_G G``
+      (``inertia_scale``, ``coriolis_scale``, ``gravity_scale``; section 4: 0.85).
+    * True plant (what is simulated; no controller knows it, the proposed law uses only its
+      constant J_bar): a payload at the end-effector frame (``payload_kg`` at ``payload_com_m``
+      in that frame, with the principal rotational inertia ``payload_inertia_kgm2`` about its
+      centre of mass, axes of that frame), every link's mass (centres of mass kept) and
+      rotational inertia about its centre of mass scaled by ``link_mass_scale`` and
+      ``link_inertia_scale``, and per-joint viscous ``damping`` (N·m·s/rad, added to the
+      friction) and rotor ``armature`` (kg·m^2, added to M's diagonal).
+
+    With the defaults the plant is the robot as described (the paper's case).
+    """
 
     inertia_scale: _num(gt=0, le=10) = 0.85
     coriolis_scale: _num(gt=0, le=10) = 0.85
     gravity_scale: _num(gt=0, le=10) = 0.85
+    payload_kg: _num(ge=0, le=1e4) = 0.0
+    payload_com_m: _vec(Finite, length=3, what="x, y, z in the end-effector frame") = (0.0, 0.0, 0.0)
+    payload_inertia_kgm2: _vec(NonNeg, length=3, what="Ixx, Iyy, Izz about the payload's centre") = (
+        0.0, 0.0, 0.0)  # fmt: skip
+    link_mass_scale: _num(gt=0, le=10) = 1.0
+    link_inertia_scale: _num(gt=0, le=10) = 1.0
+    damping: _vec(NonNeg, what="one per joint") = (0.0, 0.0, 0.0)
+    armature: _vec(NonNeg, what="one per joint") = (0.0, 0.0, 0.0)
+
+    @property
+    def plant_is_nominal(self) -> bool:
+        """True when the true plant is the robot as described (no payload, scales 1, no damping
+        or armature)."""
+        return (self.payload_kg == 0.0 and self.link_mass_scale == 1.0
+                and self.link_inertia_scale == 1.0 and not any(self.damping)
+                and not any(self.armature))  # fmt: skip
 
 
 class LimitsSection(_Model):
@@ -353,7 +454,8 @@ class Scenario(_Model):
     seed: _int(ge=0, le=_INT64_MAX, text="an integer >= 0 and < 2**63") = 0
     time: TimeSection = Field(default_factory=TimeSection)
     robot: RobotSection = Field(default_factory=RobotSection)
-    reference: ReferenceSection = Field(default_factory=ReferenceSection)
+    reference: ReferenceSection | None = Field(default_factory=ReferenceSection)
+    joint_reference: JointReferenceSection | None = None
     friction: FrictionSection = Field(default_factory=FrictionSection)
     disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
     uncertainty: UncertaintySection = Field(default_factory=UncertaintySection)
@@ -362,17 +464,74 @@ class Scenario(_Model):
     metrics: MetricsSection = Field(default_factory=MetricsSection)
     divergence: DivergenceSection = Field(default_factory=DivergenceSection)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _robot_defaults(cls, data: Any) -> Any:
+        # The per-joint defaults of the fields below are the FARA AT2's (the paper's). For any
+        # other robot, a field left out gets that robot's default (tdsmc.reference.robot_defaults):
+        # its effort limits, a joint-space task inside its limits, friction and disturbance
+        # scaled to its torque limits.
+        if not isinstance(data, Mapping):
+            return data
+        robot = data.get("robot", {})
+        if isinstance(robot, BaseModel):
+            robot = robot.model_dump(mode="python")
+        if not isinstance(robot, Mapping):
+            return data
+        model = robot.get("model", None if ("urdf" in robot or "mjcf" in robot) else "fara_at2")
+        if model == "fara_at2":
+            if "joint_reference" in data and "reference" not in data:
+                data = {**data, "reference": None}
+            return data
+        try:
+            from .reference import robot_defaults
+
+            defaults = robot_defaults(RobotSection.model_validate(robot))
+        except Exception:  # noqa: BLE001 - reported by the field validators / _check below
+            return data
+        out = dict(data)
+        for sec, fields in defaults.items():
+            if sec in ("name", "description"):
+                out.setdefault(sec, fields)
+                continue
+            if sec == "joint_reference":
+                if "reference" not in out and "joint_reference" not in out:
+                    out["joint_reference"] = fields
+                    out["reference"] = None
+                elif "joint_reference" in out and "reference" not in out:
+                    out["reference"] = None
+                continue
+            given = out.get(sec, {})
+            if isinstance(given, BaseModel):
+                given = given.model_dump(mode="python")
+            if not isinstance(given, Mapping):
+                continue
+            out[sec] = {**fields, **given}
+        return out
+
     @model_validator(mode="after")
     def _check(self) -> Scenario:
         problems: list[tuple[tuple[str | int, ...], Any, str]] = []
-        n = ROBOT_N_DOF[self.robot.model]
-        model = self.robot.model
+        model = self.robot.display_name
+        robot = None  # the paper's robot is not loaded to validate its scenario
+        if not (self.robot.model in ROBOT_N_DOF and not self.robot.locked_joints
+                and self.joint_reference is None):  # fmt: skip
+            try:
+                robot = self.robot_info()
+            except ValueError as exc:
+                key = next(k for k in ("model", "urdf", "mjcf") if getattr(self.robot, k))
+                raise _Problems(
+                    [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
+                ) from None
+        n = ROBOT_N_DOF[self.robot.model] if robot is None else robot.n_dof
         for sec, key in (
             ("friction", "viscous"),
             ("friction", "coulomb"),
             ("limits", "tau_max"),
             ("initial", "q_offset_rad"),
             ("initial", "qd_rad_s"),
+            ("uncertainty", "damping"),
+            ("uncertainty", "armature"),
         ):
             v = getattr(getattr(self, sec), key)
             if len(v) != n:
@@ -388,6 +547,28 @@ class Scenario(_Model):
                         f"a joint index in 0..{n - 1} ({model} has {n} joints)",
                     )
                 )
+        if (self.reference is None) == (self.joint_reference is None):
+            problems.append(
+                (
+                    ("reference",),
+                    None if self.reference is None else self.reference,
+                    "exactly one of [reference] (a Cartesian path) and [joint_reference]",
+                )
+            )
+        elif self.reference is not None and self.robot.model != "fara_at2":
+            problems.append(
+                (
+                    ("reference",),
+                    self.reference,
+                    f"[joint_reference] for {model} (a Cartesian [reference] path needs the "
+                    "FARA AT2's inverse kinematics; numerical IK for other robots is not "
+                    "implemented yet)",
+                )
+            )
+        if self.joint_reference is not None:
+            from .reference import check_joint_task
+
+            problems.extend(check_joint_task(self.joint_reference, robot))
         T, K = self.time.duration_s, self.time.sample_time_s
         steps = T / K
         if abs(steps - round(steps)) > 1e-9 * steps:
@@ -441,17 +622,47 @@ class Scenario(_Model):
             raise ScenarioError.from_validation_error(exc, cls, source=source) from None
 
     @classmethod
-    def from_toml(cls, text: str, *, source: str | None = None) -> Scenario:
-        """Parse and validate TOML text."""
+    def from_toml(
+        cls, text: str, *, source: str | None = None, base_dir: str | Path | None = None
+    ) -> Scenario:
+        """Parse and validate TOML text; a relative ``robot.urdf`` / ``robot.mjcf`` path is
+        taken relative to ``base_dir`` (the scenario file's folder) when it is given."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
+        robot = data.get("robot")
+        if base_dir is not None and isinstance(robot, dict):
+            for key in ("urdf", "mjcf"):
+                if isinstance(robot.get(key), str) and not Path(robot[key]).expanduser().is_absolute():
+                    robot[key] = str(Path(base_dir) / robot[key])
         return cls.from_dict(data, source=source)
 
+    @classmethod
+    def for_robot(cls, robot: str | Path, locked_joints=(), **overrides: Any) -> Scenario:
+        """The default scenario of a robot: a bundled name (``"panda"``, ``"ur5"``; ``"fara_at2"``
+        gives the paper's scenario) or a ``.urdf`` / ``.xml`` (MJCF) path, with every
+        robot-dependent field from :func:`tdsmc.reference.robot_defaults`; ``overrides`` as
+        for :meth:`with_overrides` (dotted paths with ``__``)."""
+        robot = str(robot)
+        suffix = Path(robot).suffix.lower()
+        if suffix == ".urdf":
+            sec: dict[str, Any] = {"urdf": str(Path(robot).expanduser().resolve())}
+        elif suffix in (".xml", ".mjcf"):
+            sec = {"mjcf": str(Path(robot).expanduser().resolve())}
+        elif suffix or "/" in robot:  # another file: the loader names what it expects
+            sec = {"urdf": robot}
+        else:
+            sec = {"model": robot}
+        if locked_joints:
+            sec["locked_joints"] = list(locked_joints)
+        sc = cls.from_dict({"robot": sec})
+        return sc.with_overrides(**overrides) if overrides else sc
+
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (lists, not tuples), TOML/JSON-shaped; ``from_dict`` inverts it."""
-        return self.model_dump(mode="json")
+        """Plain nested dict (lists, not tuples), TOML/JSON-shaped; ``from_dict`` inverts it.
+        Optional sections and fields that are not set (``None``) are left out, as in TOML."""
+        return self.model_dump(mode="json", exclude_none=True)
 
     def to_toml(self) -> str:
         """TOML text of every field; ``Scenario.from_toml(s.to_toml()) == s``."""
@@ -484,8 +695,15 @@ class Scenario(_Model):
 
     @property
     def n_dof(self) -> int:
-        """Number of joints of the scenario's robot."""
-        return ROBOT_N_DOF[self.robot.model]
+        """Number of joints of the scenario's robot (locked joints removed)."""
+        if self.robot.model in ROBOT_N_DOF and not self.robot.locked_joints:
+            return ROBOT_N_DOF[self.robot.model]
+        return self.robot_info().n_dof
+
+    def robot_info(self):
+        """The scenario's robot as :func:`tdsmc.load_robot` returns it (limits, dynamics,
+        the compiled model); loaded once per (robot section, file modification time)."""
+        return _load_robot_cached(self.robot, _file_stamp(self.robot.urdf or self.robot.mjcf))
 
     @property
     def n_steps(self) -> int:
@@ -529,10 +747,35 @@ class Scenario(_Model):
         return -self.tau_max_array()
 
     def robot_model(self):
-        """The robot model named by ``[robot]`` (a :class:`~tdsmc.robots.fara_at2.FaraAT2`)."""
+        """The closed-form FARA AT2 (:class:`~tdsmc.robots.fara_at2.FaraAT2`) of the paper's
+        scenario; for any other robot see :meth:`robot_info`."""
         from .robots.fara_at2 import FaraAT2
 
+        if self.robot.model != "fara_at2":
+            raise ValueError(
+                f"robot_model(): the closed-form model exists for fara_at2 only, not for "
+                f"{self.robot.display_name!r}; use robot_info()"
+            )
         return FaraAT2(elbow=self.robot.elbow)
+
+
+def _file_stamp(path: str | None) -> int:
+    if path is None:
+        return 0
+    try:
+        return Path(path).expanduser().stat().st_mtime_ns
+    except OSError:
+        return -1
+
+
+@functools.lru_cache(maxsize=16)
+def _load_robot_cached(section: RobotSection, stamp: int):
+    from .robots.loader import RobotError, load_robot
+
+    try:
+        return load_robot(section.source, locked_joints=section.locked_joints)
+    except RobotError as exc:
+        raise ValueError(str(exc)) from None
 
 
 # ------------------------------------------------------------------------------------- errors
@@ -571,10 +814,16 @@ def _dotted(loc: tuple[str | int, ...]) -> str:
 
 def _unwrap(annotation: Any) -> tuple[Any, list[Any]]:
     meta: list[Any] = []
-    while typing.get_origin(annotation) is Annotated:
-        meta = list(annotation.__metadata__) + meta
-        annotation = typing.get_args(annotation)[0]
-    return annotation, meta
+    while True:
+        if typing.get_origin(annotation) is Annotated:
+            meta = list(annotation.__metadata__) + meta
+            annotation = typing.get_args(annotation)[0]
+            continue
+        args = typing.get_args(annotation)
+        if type(None) in args and len(args) == 2:  # Optional[X] (an optional section / field)
+            annotation = next(a for a in args if a is not type(None))
+            continue
+        return annotation, meta
 
 
 def _is_model(t: Any) -> bool:
@@ -699,6 +948,8 @@ def _to_toml(s: Scenario) -> str:
     sections = []
     for key in type(s).model_fields:
         v = getattr(s, key)
+        if v is None:  # an optional section or field left out (TOML has no null)
+            continue
         if isinstance(v, BaseModel):
             sections.append((key, v))
         else:
@@ -707,7 +958,8 @@ def _to_toml(s: Scenario) -> str:
         lines.append("")
         lines.append(f"[{key}]")
         for k in type(sec).model_fields:
-            lines.append(f"{k} = {_toml_value(getattr(sec, k))}")
+            if getattr(sec, k) is not None:
+                lines.append(f"{k} = {_toml_value(getattr(sec, k))}")
     return "\n".join(lines) + "\n"
 
 
@@ -757,4 +1009,4 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(
             [f"invalid TOML: not UTF-8 (byte offset {exc.start})"], source=source
         ) from None
-    return Scenario.from_toml(text, source=source)
+    return Scenario.from_toml(text, source=source, base_dir=path.parent)

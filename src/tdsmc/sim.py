@@ -25,12 +25,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit, njit_inline
-from .controllers import ControllerParams, resolve
+from .controllers import ControllerParams, ProposedParams, resolve
 from .controllers.common import saturate
-from .plant import disturbance_table, rk4_substeps_tabulated
+from .plant import (
+    disturbance_table,
+    rk4_substeps_tabulated,
+    rk4_substeps_tree,
+    tree_plant_data,
+    true_plant,
+)
 from .reference import initial_state, make_reference
 from .result import Result
 from .robots import fara_at2 as _fara
+from .robots import rbd as _rbd
 
 STATUS = {0: "ok", 1: "nonfinite", 2: "diverged", 3: "nonfinite"}
 PLANTS = ("closed-form", "mujoco")
@@ -107,13 +114,47 @@ def nominal_model(scales, rp, q, qd, M0, h0):
     h0[2] = s_c * c2 + s_g * g2
 
 
+@njit_inline
+def nominal_model_tree(scales, data, q, qd, M0, h0):
+    """:func:`nominal_model` for any arm: ``M0 = s_M M(q)`` (CRBA), ``h0 = s_C C(q, qd) qd +
+    s_G G(q)`` (two RNEA passes: the bias and the gravity) from the compiled tree of
+    :mod:`tdsmc.robots.rbd`; ``data = (rb, work, scratch)`` (:func:`tdsmc.plant.tree_plant_data`
+    of the nominal model). A zero scale skips its term (``model_terms = "gravity"``)."""
+    rb = data[0]
+    work = data[1]
+    sc = data[2]
+    n = q.shape[0]
+    s_m, s_c, s_g = scales[0], scales[1], scales[2]
+    if s_m != 0.0:
+        _rbd.crba_into(rb, q, M0, work)
+        for i in range(n):
+            for j in range(n):
+                M0[i, j] = s_m * M0[i, j]
+    else:
+        for i in range(n):
+            for j in range(n):
+                M0[i, j] = 0.0
+    g = sc[0]
+    _rbd.gravity_into(rb, q, g, work)
+    if s_c != 0.0:
+        b = sc[1]
+        _rbd.bias_into(rb, q, qd, b, work)
+        for i in range(n):
+            h0[i] = s_c * (b[i] - g[i]) + s_g * g[i]
+    else:
+        for i in range(n):
+            h0[i] = s_g * g[i]
+
+
 #: robot kind -> (nominal-model function, plant-substeps function) bound into the loop. Each
 #: pair shares one calling convention: ``NOMINAL_MODEL(scales, model, q, qd, M0, h0)`` and
 #: ``PLANT_SUBSTEPS(k, q, qd, tau_applied, h, substeps, model, viscous, coulomb, dist)`` with
-#: ``model`` the robot's data as the loop receives it (the FARA AT2's parameter vector, or the
-#: tuple of arrays of a general tree, :mod:`tdsmc.plant`).
+#: ``model`` the robot's data as the loop receives it: the FARA AT2's parameter vector for its
+#: closed form (the fast path of the paper's scenario), the tuple of arrays of
+#: :func:`tdsmc.plant.tree_plant_data` for any arm (``"tree"``).
 ROBOT_KINDS: dict[str, tuple] = {
     "fara_at2": (nominal_model, rk4_substeps_tabulated),
+    "tree": (nominal_model_tree, rk4_substeps_tree),
 }
 
 
@@ -283,9 +324,15 @@ class LoopInputs:
 
 
 def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> LoopInputs:
-    """Pack a scenario and a controller into the compiled loop's arguments."""
-    robot = scenario.robot_model()
-    n = robot.n_dof
+    """Pack a scenario and a controller into the compiled loop's arguments.
+
+    The paper's robot with the plant as described runs on its closed form (robot kind
+    ``"fara_at2"``); every other case on the compiled tree (``"tree"``): the true plant is
+    :func:`tdsmc.plant.true_plant` (payload, link scales, armature; the damping is added to the
+    viscous friction), the model-based laws' nominal model the robot as described (``ctc``:
+    the true plant's rigid body, as its exact-model yardstick).
+    """
+    n = scenario.n_dof
     if ref is None:
         ref = make_reference(scenario)
     K = float(scenario.time.sample_time_s)
@@ -300,15 +347,28 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
     viscous, coulomb = scenario.friction_arrays()
     d_joint, d_amp, d_omega, d_phase = scenario.disturbance_arrays()
     q0, qd0 = initial_state(scenario, ref)
+    unc = scenario.uncertainty
+    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints and (
+        unc.plant_is_nominal
+    ):
+        robot_kind = "fara_at2"
+        plant_model = nominal_data = scenario.robot_model().rp
+    else:
+        robot_kind = "tree"
+        robot = scenario.robot_info()
+        plant_rbd = true_plant(robot, unc)
+        plant_model = tree_plant_data(plant_rbd)
+        nominal_data = tree_plant_data(plant_rbd if controller.name == "ctc" else robot.rbd)
+        viscous = viscous + np.asarray(unc.damping, dtype=np.float64)
     return LoopInputs(
         kernel=type(controller).kernel,
         p=controller.pack(n, K, tau_max),
         state=controller.init(n),
         uses_model=bool(controller.uses_model),
         scales=scales,
-        robot_kind="fara_at2",
-        plant_model=robot.rp,
-        nominal_data=robot.rp,
+        robot_kind=robot_kind,
+        plant_model=plant_model,
+        nominal_data=nominal_data,
         q0=q0,
         qd0=qd0,
         q_ref=ref.q,
@@ -336,9 +396,10 @@ def _alloc(li: LoopInputs):
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase):
+def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase, n_dof=3):
     table = disturbance_table(K, n_steps, substeps, np.frombuffer(d_joint, dtype=np.int64),
-                              *(np.frombuffer(a) for a in (d_amp, d_omega, d_phase)))  # fmt: skip
+                              *(np.frombuffer(a) for a in (d_amp, d_omega, d_phase)),
+                              n_dof)  # fmt: skip
     table.flags.writeable = False
     return table
 
@@ -350,6 +411,7 @@ def stage_disturbances(li: LoopInputs) -> np.ndarray:
         float(li.K), int(li.q_ref.shape[0]), int(li.substeps),
         *(np.ascontiguousarray(a).tobytes() for a in (li.d_joint.astype(np.int64), li.d_amp,
                                                        li.d_omega, li.d_phase)),
+        int(li.q0.shape[0]),
     )  # fmt: skip
 
 
@@ -398,16 +460,138 @@ def _run_mujoco(li: LoopInputs, robot_params):
     return 0, n_steps, (out_q, out_qd, out_tc, out_ta, out_int)
 
 
+def mujoco_robot_model(scenario, dt_engine: float):
+    """The MuJoCo model of the scenario's true plant: :func:`tdsmc.robots.loader.mujoco_model`
+    of its robot (RK4 at ``dt_engine``) with, when ``[uncertainty]`` changes the plant, the
+    inertial parameters of :func:`tdsmc.plant.true_plant` written into it: body ``i`` (moved by
+    joint ``i``) gets that model's mass, centre of mass and rotational inertia (principal axes),
+    the bodies welded to it none (they are merged into it, as Pinocchio merges fixed links),
+    and the armature. A forward-dynamics check on random states makes sure the two agree (to
+    1e-8), so that a robot whose MuJoCo body frames are not its joint frames is refused rather
+    than simulated wrong.
+    """
+    import mujoco
+
+    from .robots.loader import mujoco_model
+
+    robot = scenario.robot_info()
+    unc = scenario.uncertainty
+    m = mujoco_model(robot, timestep=dt_engine, integrator="RK4")
+    if unc.plant_is_nominal:
+        return m
+    tp = true_plant(robot, unc)
+    bodies = [int(m.jnt_bodyid[j]) for j in range(m.njnt)]
+    eye = np.eye(3)
+    for i, b in enumerate(bodies):
+        for other in range(1, m.nbody):
+            if other != b and int(m.body_weldid[other]) == b:
+                m.body_mass[other] = 0.0
+                m.body_inertia[other] = 0.0
+        mass = float(tp.mass[i])
+        c = tp.lever[i] / mass
+        i_c = tp.inertia[i] - mass * ((c @ c) * eye - np.outer(c, c))
+        w, V = np.linalg.eigh(0.5 * (i_c + i_c.T))
+        if np.linalg.det(V) < 0:
+            V[:, 0] = -V[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(V).reshape(-1))
+        m.body_mass[b] = mass
+        m.body_ipos[b] = c
+        m.body_iquat[b] = quat
+        m.body_inertia[b] = w
+        if hasattr(m, "body_sameframe"):  # MuJoCo skips ipos/iquat when marked "same frame"
+            m.body_sameframe[b] = 0
+    m.dof_armature[:] = tp.armature
+    _check_mujoco_against_tree(m, tp, robot.source)
+    return m
+
+
+def _check_mujoco_against_tree(m, tree, source) -> None:
+    import mujoco
+
+    d = mujoco.MjData(m)
+    rb, work = tree.arrays(), _rbd.make_work(tree)
+    rng = np.random.default_rng(0)
+    n = tree.n_dof
+    out = np.empty(n)
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_forward(m, d)
+        _rbd.aba_into(rb, q, qd, tau, out, work)
+        err = np.abs(out - d.qacc).max() / max(1.0, np.abs(out).max())
+        if not err < 1e-8:
+            raise ValueError(
+                f"plant = 'mujoco': the [uncertainty] plant changes of {source!r} cannot be "
+                f"written into its MuJoCo model (forward dynamics differ by {err:.3g} relative); "
+                "use the closed-form plant"
+            )
+
+
+def _run_mujoco_tree(li: LoopInputs, scenario):
+    """The MuJoCo plant of any robot: as :meth:`MujocoPlant.step` does for the FARA AT2, before
+    each engine step ``qfrc_applied = tau_applied - tau_d(t) - tau_F(qd)``."""
+    import mujoco
+
+    from .plant import disturbance, friction
+
+    m = mujoco_robot_model(scenario, li.K / li.substeps)
+    d = mujoco.MjData(m)
+    d.qpos[:] = li.q0
+    d.qvel[:] = li.qd0
+    mujoco.mj_forward(m, d)
+    out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
+    out = (out_q, out_qd, out_tc, out_ta, out_int)
+    n_steps, n = li.q_ref.shape
+    state = li.state.copy()
+    q, qd = li.q0.copy(), li.qd0.copy()
+    tau_cmd, tau_app = np.empty(n), np.empty(n)
+    M0, h0 = np.zeros((n, n)), np.zeros(n)
+    io = np.zeros((li.n_int, n))
+    sample = control_sample_into_for(li.kernel, li.robot_kind)
+    h = li.K / li.substeps
+    qfrc = d.qfrc_applied
+    dj = li.d_joint.astype(np.int64)
+    for k in range(n_steps):
+        t = k * li.K
+        st = _state_status(q, qd, li.max_q, li.max_qd)
+        if st != 0:
+            return st, k, out
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
+                    tau_app, io)  # fmt: skip
+        if not ok:
+            return 3, k, out
+        out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
+        if k == n_steps - 1:
+            break
+        for j in range(li.substeps):
+            tau_F = friction(d.qvel, li.viscous, li.coulomb)
+            tau_d = disturbance(t + j * h, n, dj, li.d_amp, li.d_omega, li.d_phase)
+            np.subtract(tau_app, tau_d, out=qfrc)
+            qfrc -= tau_F
+            mujoco.mj_step(m, d)
+        q, qd = d.qpos.copy(), d.qvel.copy()
+    return 0, n_steps, out
+
+
 def simulate(scenario="paper", controller="proposed", plant: str = "closed-form",
-             substeps: int | None = None) -> Result:  # fmt: skip
+             substeps: int | None = None, *, robot: str | None = None) -> Result:  # fmt: skip
     """Run one closed-loop simulation and return a :class:`~tdsmc.result.Result`.
 
     ``scenario``: a :class:`~tdsmc.scenario.Scenario`, ``"paper"`` or a path to a TOML file.
-    ``controller``: a name (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``) or a
-    parameter object. ``plant``: ``"closed-form"`` (compiled RK4) or ``"mujoco"``.
-    ``substeps`` overrides the scenario's RK4 substeps per sample. For many runs at once, see
-    :func:`simulate_many`.
+    ``robot``: instead of a scenario, a bundled robot name (``"panda"``, ``"ur5"``,
+    ``"fara_at2"``) or a URDF / MJCF path: that robot's default scenario
+    (:meth:`~tdsmc.scenario.Scenario.for_robot`). ``controller``: a registered name
+    (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``, ``pdg``; with the robot's default
+    gains, :func:`tdsmc.gains.default_controller`) or a parameter object (a proposed
+    controller's ``J_bar`` must meet the TDE condition, :func:`tdsmc.gains.check_j_bar`).
+    ``plant``: ``"closed-form"`` (compiled RK4; the FARA AT2's closed form or any arm's
+    compiled rigid-body tree) or ``"mujoco"``. ``substeps`` overrides the scenario's RK4
+    substeps per sample. For many runs at once, see :func:`simulate_many`.
     """
+    if robot is not None:
+        scenario = _robot_scenario(scenario, robot)
     job = _resolve_job(scenario, controller, plant, substeps)
     return _run_job(job, make_reference(job[0]))
 
@@ -419,7 +603,43 @@ def _resolve_job(scenario, controller, plant, substeps):
         scenario = load_scenario(scenario)
     if plant not in PLANTS:
         raise ValueError(f"plant: got {plant!r}; expected one of {', '.join(PLANTS)}")
-    return scenario, resolve(controller), plant, substeps
+    return scenario, controller_for(scenario, controller), plant, substeps
+
+
+def _robot_scenario(scenario, robot):
+    from .scenario import Scenario
+
+    if not (isinstance(scenario, str) and scenario == "paper"):
+        raise ValueError("robot: give either a scenario or a robot (its default scenario), not both")
+    return Scenario.for_robot(robot)
+
+
+def controller_for(scenario, controller) -> ControllerParams:
+    """The controller a run of ``scenario`` uses: a name gets the robot's default gains
+    (:func:`tdsmc.gains.default_controller`; the paper's on the paper's robot); a parameter
+    object is used as given, after checking a proposed controller's ``J_bar`` against the TDE
+    condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`)."""
+    from . import gains
+
+    if isinstance(controller, ControllerParams):
+        if isinstance(controller, ProposedParams):
+            _checked_j_bar(scenario, tuple(controller.J_bar))
+        return controller
+    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+        return resolve(controller)
+    return _default_controller_cached(scenario, controller, gains.default_controller)
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_j_bar(scenario, J_bar):
+    from . import gains
+
+    return gains.check_j_bar(scenario, J_bar)
+
+
+@functools.lru_cache(maxsize=64)
+def _default_controller_cached(scenario, name, make):
+    return make(name, scenario)
 
 
 def _run_job(job, ref, scenario_toml=None, dist=None) -> Result:
@@ -429,7 +649,10 @@ def _run_job(job, ref, scenario_toml=None, dist=None) -> Result:
     if plant == "closed-form":
         code, n_valid, out = _run_closed_form(li, dist)
     else:
-        code, n_valid, out = _run_mujoco(li, scenario.robot_model().params)
+        if li.robot_kind == "fara_at2":
+            code, n_valid, out = _run_mujoco(li, scenario.robot_model().params)
+        else:
+            code, n_valid, out = _run_mujoco_tree(li, scenario)
     wall = time.perf_counter() - t0
     return _make_result(scenario, ctrl, plant, li, ref, code, n_valid, out, wall, scenario_toml)
 

@@ -1,0 +1,176 @@
+"""J_bar and default gains for any robot, and the TDE stability condition.
+
+**The TDE condition.** Time-delay estimation (eqs. 27-28) replaces the unknown dynamics by the
+previous sample's torque minus ``J_bar`` times the previous acceleration. The estimation error
+obeys, sample to sample, ``err_k = (I - M(q)^-1 J_bar) err_(k-1) + ...``; it stays bounded when
+
+    ||I - M(q)^-1 J_bar|| < 1                                          (TDE condition)
+
+along the motion (Youcef-Toumi and Ito 1990; Jin, Chang, Lee and Kang 2009). The norm here is
+the one induced by the inertia metric ``||x||_M = sqrt(x^T M x)``, in which ``I - M^-1 J_bar``
+is symmetric (it is similar to ``I - M^-1/2 J_bar M^-1/2``): its value is
+``max_i |1 - lambda_i(M^-1 J_bar)|``, the spectral radius, and it is < 1 exactly when
+``0 < J_bar < 2 M``. (The Euclidean 2-norm of the non-symmetric matrix is larger and, for a
+strongly coupled arm such as the Panda, >= 1 for every diagonal J_bar.)
+:func:`tde_condition` evaluates it on the reference path, with the true plant's ``M(q)``
+(payload, link scales and armature of ``[uncertainty]`` included), and returns its worst value
+and where it occurs. The paper's ``J_bar = diag(0.4, 0.4, 0.2)`` gives 0.908 on its path.
+
+**Choosing J_bar** (every robot but the paper's): ``J_bar = c D`` with ``D`` the effective
+inertias ``1 / diag(M^-1)`` of the robot's mean mass matrix along the path (as described,
+without the plant's uncertainty, which no controller knows). With ``a`` and ``b`` the smallest
+and largest eigenvalue of ``M(q)^-1 D`` over the path, the worst value ``max(1 - c a, c b - 1)``
+is smallest at ``c = 2 / (a + b)``, where it is ``(b - a) / (b + a) < 1`` (:func:`choose_j_bar`).
+A user's ``J_bar`` that violates the condition is rejected with the worst value
+(:func:`check_j_bar`).
+
+**Default gains of a robot** (:func:`default_controller`): the paper's Table 1 gains are for
+the FARA AT2. Gains in acceleration or kinematic units (the baselines' ``kappa``, ``H``,
+``rho``, ``L``, ...; the proposed law's ``m3 .. m6``; ``ctc``'s ``Kp``, ``Kd``) act through
+``J0`` or ``J_bar`` and are kept. Gains in torque units (the proposed law's ``zeta_bar``,
+``xi_bar``, ``m7``, ``m8``, ``dW_bar``; ``pdg``'s ``Kp``, ``Kd``) are scaled per joint by
+
+    s_i = min(J_bar_i / J_paper, tau_max_i / tau_paper)
+
+with ``J_paper = 1/3`` kg·m^2 and ``tau_paper = 40`` N·m the means of the paper's J_bar and
+torque limits: with the inertia the closed-loop rates stay the paper's, and no joint gets a
+larger share of its torque limit than the paper's joints. ``scripts/default_gains.py``
+prints the result for every bundled robot (docs/robots.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controllers import ControllerError, ControllerParams, ProposedParams, resolve
+
+__all__ = [
+    "J_PAPER",
+    "TAU_PAPER",
+    "TORQUE_GAINS",
+    "check_j_bar",
+    "choose_j_bar",
+    "default_controller",
+    "gain_scale",
+    "mass_along_reference",
+    "tde_condition",
+]
+
+#: means of the paper's J_bar (kg·m^2) and torque limits (N·m), the references of the scaling
+J_PAPER = (0.4 + 0.4 + 0.2) / 3
+TAU_PAPER = (35.0 + 55.0 + 30.0) / 3
+#: controller -> its gains in torque units (scaled per joint by :func:`gain_scale`)
+TORQUE_GAINS: dict[str, tuple[str, ...]] = {
+    "proposed": ("zeta_bar", "xi_bar", "m7", "m8", "dW_bar"),
+    "pdg": ("Kp", "Kd"),
+}
+#: samples of the reference used by :func:`mass_along_reference` (every ``K * stride`` s)
+REFERENCE_STRIDE = 10
+
+
+def mass_along_reference(scenario, ref=None, *, true_plant: bool = True, stride=REFERENCE_STRIDE):
+    """``(t, M)``: the mass matrix along the scenario's reference, every ``stride`` samples;
+    of the true plant (``true_plant``) or of the robot as described."""
+    from .plant import true_plant as _true
+    from .reference import make_reference
+    from .robots import rbd
+
+    if ref is None:
+        ref = make_reference(scenario)
+    idx = np.arange(0, ref.q.shape[0], stride)
+    if (
+        scenario.robot.model == "fara_at2"
+        and not scenario.robot.locked_joints
+        and (scenario.uncertainty.plant_is_nominal or not true_plant)
+    ):
+        robot = scenario.robot_model()
+        Ms = np.array([robot.mass_matrix(ref.q[k]) for k in idx])
+        return ref.t[idx], Ms
+    info = scenario.robot_info()
+    model = _true(info, scenario.uncertainty) if true_plant else info.rbd
+    rb, work = model.arrays(), rbd.make_work(model)
+    n = model.n_dof
+    Ms = np.empty((idx.shape[0], n, n))
+    for m, k in enumerate(idx):
+        rbd.crba_into(rb, np.ascontiguousarray(ref.q[k]), Ms[m], work)
+    return ref.t[idx], Ms
+
+
+def _eig_range(Ms: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``M^-1 D`` (real, positive), per matrix: shape (m, n), ascending."""
+    r = np.sqrt(np.asarray(D, dtype=np.float64))
+    S = r[:, None] * np.linalg.inv(Ms) * r[None, :]
+    return np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2)))
+
+
+def tde_condition(Ms: np.ndarray, J_bar) -> tuple[float, int]:
+    """``(worst, index)``: the largest ``||I - M^-1 J_bar||_M = max_i |1 - lambda_i(M^-1
+    J_bar)|`` over the mass matrices ``Ms`` (shape (m, n, n)) and the index where it occurs."""
+    lam = _eig_range(np.asarray(Ms, dtype=np.float64), J_bar)
+    vals = np.max(np.abs(1.0 - lam), axis=1)
+    k = int(np.argmax(vals))
+    return float(vals[k]), k
+
+
+def choose_j_bar(Ms: np.ndarray) -> tuple[tuple[float, ...], float]:
+    """``(J_bar, worst)``: ``J_bar = c D``, ``D = 1 / diag(mean(M)^-1)``, ``c = 2 / (a + b)``
+    (module docstring); entries rounded to 4 significant digits (the worst value returned is
+    that of the rounded ``J_bar``)."""
+    Ms = np.asarray(Ms, dtype=np.float64)
+    D = 1.0 / np.diag(np.linalg.inv(Ms.mean(axis=0)))
+    lam = _eig_range(Ms, D)
+    c = 2.0 / (lam.min() + lam.max())
+    J = tuple(float(f"{x:.4g}") for x in c * D)
+    return J, tde_condition(Ms, J)[0]
+
+
+def check_j_bar(scenario, J_bar, ref=None) -> tuple[float, float]:
+    """``(worst, t_worst)`` of the TDE condition for ``J_bar`` on the scenario's true plant
+    along its reference; raises :class:`~tdsmc.controllers.ControllerError` when it is >= 1."""
+    t, Ms = mass_along_reference(scenario, ref)
+    if len(J_bar) != Ms.shape[-1]:
+        raise ControllerError(
+            f"ProposedParams.J_bar: got {len(J_bar)} entries; expected n_dof = {Ms.shape[-1]}"
+        )
+    worst, k = tde_condition(Ms, J_bar)
+    if not worst < 1.0:
+        raise ControllerError(
+            f"ProposedParams.J_bar: got {list(J_bar)}; expected ||I - M(q)^-1 J_bar|| < 1 on the "
+            f"whole reference (the TDE condition), but it is {worst:.4g} at t = {t[k]:.4g} s"
+        )
+    return worst, float(t[k])
+
+
+def gain_scale(J_bar, tau_max) -> np.ndarray:
+    """``s_i = min(J_bar_i / J_PAPER, tau_max_i / TAU_PAPER)`` (module docstring)."""
+    J = np.asarray(J_bar, dtype=np.float64)
+    tau = np.asarray(tau_max, dtype=np.float64)
+    return np.minimum(J / J_PAPER, tau / TAU_PAPER)
+
+
+def default_controller(name: str, scenario, ref=None) -> ControllerParams:
+    """The controller ``name`` with its default gains for the scenario's robot: the paper's
+    Table 1 on the paper's robot; elsewhere J_bar from :func:`choose_j_bar` and the
+    torque-unit gains scaled by :func:`gain_scale`. Raises ControllerError when no such J_bar
+    meets the TDE condition."""
+    ctrl = resolve(name)
+    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+        return ctrl
+    needs_scale = ctrl.name in TORQUE_GAINS
+    if not needs_scale and not isinstance(ctrl, ProposedParams):
+        return ctrl
+    _, Ms = mass_along_reference(scenario, ref, true_plant=False)
+    J, worst = choose_j_bar(Ms)
+    if not worst < 1.0:
+        raise ControllerError(
+            f"no J_bar = c D meets the TDE condition ||I - M(q)^-1 J_bar|| < 1 on the "
+            f"reference of {scenario.name!r}: the best reaches {worst:.4g}; give J_bar yourself"
+        )
+    scale = gain_scale(J, scenario.tau_max_array())
+    changes = {}
+    for field in TORQUE_GAINS.get(ctrl.name, ()):
+        base = ctrl.vec(field, len(J))
+        changes[field] = tuple(float(f"{x:.4g}") for x in base * scale)
+    if isinstance(ctrl, ProposedParams):
+        changes["J_bar"] = J
+    return type(ctrl)(**{**ctrl.model_dump(), **changes})
