@@ -47,6 +47,13 @@ def simulate(
     substeps: int = typer.Option(
         None, "--substeps", help="RK4 substeps per sample (default: the scenario's)."
     ),
+    robot: str = typer.Option(
+        None,
+        "--robot",
+        "-r",
+        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2) or a .urdf / .xml "
+        "(MJCF) file, on its default task.",
+    ),
     out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
 ) -> None:
     """Run one closed-loop simulation; write result.npz, metrics.json, overview.png, scenario.toml
@@ -55,11 +62,15 @@ def simulate(
     from .io import atomic_write_json, atomic_write_text, versions
     from .report import overview_figure, save_figure
     from .scenario import ScenarioError, load_scenario
+    from .scenario import Scenario
+    from .sim import controller_for
     from .sim import simulate as _simulate
 
     try:
-        sc = load_scenario(scenario)
-        ctrl = C.resolve(controller)
+        if robot is not None and scenario != "paper":
+            raise ValueError("--robot: give either --scenario or --robot (its default task)")
+        sc = Scenario.for_robot(robot) if robot is not None else load_scenario(scenario)
+        ctrl = controller_for(sc, controller)
         if substeps is not None and substeps < 1:
             raise ValueError(f"--substeps: got {substeps}; expected an integer >= 1")
     except (ScenarioError, C.ControllerError, ValueError) as e:
@@ -173,14 +184,28 @@ def export(
 
 @app.command()
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:
-    """Validate a scenario file without running anything."""
+    """Validate a scenario file without running anything; print the TDE condition of the
+    proposed controller's J_bar (the worst ||I - M(q)^-1 J_bar|| along the reference, < 1 needed)."""
+    from .controllers import ControllerError
+    from .gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
+    from .reference import make_reference
     from .scenario import ScenarioError, load_scenario
+    from .sim import controller_for
 
     try:
         sc = load_scenario(scenario)
-    except ScenarioError as e:
+        ctrl = controller_for(sc, "proposed")
+        t, Ms = mass_along_reference(sc)
+    except (ScenarioError, ControllerError, ValueError) as e:
         _fail(str(e))
     typer.echo(f"{scenario}: valid ({sc.name}, {sc.n_steps} samples)")
+    worst, k = tde_condition(Ms, ctrl.J_bar)
+    q = make_reference(sc).q[k * REFERENCE_STRIDE]
+    typer.echo(
+        f"TDE condition, proposed J_bar = [{', '.join(f'{x:.4g}' for x in ctrl.J_bar)}]: worst "
+        f"||I - M(q)^-1 J_bar|| = {worst:.4f} (< 1 needed) at t = {t[k]:.4g} s, "
+        f"q_ref = [{', '.join(f'{x:.4g}' for x in q)}] rad"
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover
