@@ -61,8 +61,7 @@ def simulate(
     from . import controllers as C
     from .io import atomic_write_json, atomic_write_text, versions
     from .report import overview_figure, save_figure
-    from .scenario import ScenarioError, load_scenario
-    from .scenario import Scenario
+    from .scenario import Scenario, ScenarioError, load_scenario
     from .sim import controller_for
     from .sim import simulate as _simulate
 

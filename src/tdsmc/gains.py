@@ -16,9 +16,11 @@ strongly coupled arm such as the Panda, >= 1 for every diagonal J_bar.)
 (payload, link scales and armature of ``[uncertainty]`` included), and returns its worst value
 and where it occurs. The paper's ``J_bar = diag(0.4, 0.4, 0.2)`` gives 0.908 on its path.
 
-**Choosing J_bar** (every robot but the paper's): ``J_bar = c D`` with ``D`` the effective
-inertias ``1 / diag(M^-1)`` of the robot's mean mass matrix along the path (as described,
-without the plant's uncertainty, which no controller knows). With ``a`` and ``b`` the smallest
+**Choosing J_bar** (every robot but the paper's): ``J_bar = c D`` with ``D`` one of three
+diagonals of the robot's mean mass matrix ``M_m`` along the path (as described, without the
+plant's uncertainty, which no controller knows): ``diag(M_m)``, the effective inertias
+``1 / diag(M_m^-1)``, or their geometric mean, whichever gives the largest ratio ``a / b``
+below. With ``a`` and ``b`` the smallest
 and largest eigenvalue of ``M(q)^-1 D`` over the path, the condition holds for every
 ``0 < c < 2 / b``; the worst value ``max(1 - c a, c b - 1)`` would be smallest at
 ``c = 2 / (a + b)``, but there the eigenvalues of ``I - M^-1 J_bar`` reach ``-(b - a) / (b + a)``
@@ -120,13 +122,20 @@ def tde_condition(Ms: np.ndarray, J_bar) -> tuple[float, int]:
 
 
 def choose_j_bar(Ms: np.ndarray) -> tuple[tuple[float, ...], float]:
-    """``(J_bar, worst)``: ``J_bar = c D``, ``D = 1 / diag(mean(M)^-1)``, ``c = 1 / b``
+    """``(J_bar, worst)``: ``J_bar = c D`` with the best of three diagonals ``D``, ``c = 1 / b``
     (module docstring; ``J_bar <= M(q)`` along the path); entries rounded down to 4
     significant digits (the worst value returned is that of the rounded ``J_bar``)."""
     Ms = np.asarray(Ms, dtype=np.float64)
-    D = 1.0 / np.diag(np.linalg.inv(Ms.mean(axis=0)))
-    lam = _eig_range(Ms, D)
-    c = (1.0 - 1e-4) / lam.max()  # rounding to 4 digits must not push J_bar above M
+    mean = Ms.mean(axis=0)
+    diag, eff = np.diag(mean), 1.0 / np.diag(np.linalg.inv(mean))
+    best = None
+    for D in (diag, eff, np.sqrt(diag * eff)):
+        lam = _eig_range(Ms, D)
+        ratio = lam.min() / lam.max()
+        if best is None or ratio > best[0]:
+            best = (ratio, D, lam.max())
+    _, D, lam_max = best
+    c = (1.0 - 1e-4) / lam_max  # rounding to 4 digits must not push J_bar above M
     J = tuple(float(f"{x:.4g}") for x in c * D)
     return J, tde_condition(Ms, J)[0]
 

@@ -309,7 +309,12 @@ def robot_defaults(section) -> dict[str, dict]:
       of its inertia): viscous ``1.0 m_i`` N·m·s/rad, Coulomb
       ``0.05 m_i`` N·m, and ``tau_d,i = +-m_i (2 sin 0.5t + 1 sin w_i t)`` N·m with
       ``w_i = 0.25 (1 + i mod 4)`` rad/s, the sign alternating over the joints;
-    * ``uncertainty``: no damping or armature.
+    * ``uncertainty``: no damping or armature;
+    * ``time.substeps``: 1 RK4 substep per 1 ms sample (docs/robots.md: on the Panda and the UR5
+      the computed-torque run moves by 1.5e-6 rad or less between 1 and 8 substeps, far below
+      every tracking error);
+    * ``divergence``: |q| beyond the largest joint limit + pi rad, |qd| beyond 10 times the
+      largest velocity limit (a run that leaves the robot's range is reported as diverged).
     """
     from .scenario import _file_stamp, _load_robot_cached
 
@@ -332,6 +337,8 @@ def robot_defaults(section) -> dict[str, dict]:
             "qd_rad_s": [0.0] * n,
         },
         "uncertainty": {"damping": [0.0] * n, "armature": [0.0] * n},
+        "time": {"substeps": 1},
+        "divergence": _divergence_bounds(robot),
         "friction": {
             "viscous": [_round(1.0 * m) for m in m_ii],
             "coulomb": [_round(0.05 * m) for m in m_ii],
@@ -345,6 +352,15 @@ def robot_defaults(section) -> dict[str, dict]:
         for acc, w in ((2.0, 0.5), (1.0, 0.25 * (1 + i % 4))):
             terms.append({"joint": i, "amplitude": _round(sign * acc * m_ii[i]), "omega_rad_s": w})
     out["disturbance"] = {"terms": terms}
+    return out
+
+
+def _divergence_bounds(robot) -> dict:
+    lo, hi = _finite_range(robot)
+    vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
+    out = {"max_abs_q_rad": _round(float(np.max(np.maximum(np.abs(lo), np.abs(hi)))) + math.pi)}
+    if np.all(np.isfinite(vmax) & (vmax > 0)):
+        out["max_abs_qd_rad_s"] = _round(10.0 * float(vmax.max()))
     return out
 
 
