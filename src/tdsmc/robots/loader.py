@@ -324,7 +324,9 @@ class Robot:
 
     Attributes: ``name``, ``n_dof``, ``joint_names``, ``position_lower`` / ``position_upper``
     (rad or m), ``velocity_limit`` (rad/s or m/s), ``effort_limit`` (N·m or N), ``gravity_vector``
-    (m/s^2, base frame), ``ee_frame`` (the frame of :meth:`fk` and :meth:`jacobian`),
+    (m/s^2, base frame). A limit the description does not give is ``inf`` (a continuous joint,
+    an MJCF joint without ``range``, the FARA AT2's position and velocity limits, which the
+    paper does not state). ``ee_frame`` (the frame of :meth:`fk` and :meth:`jacobian`),
     ``locked_joints`` (name -> value of each joint removed from the model), ``source`` (the file
     or the bundled name), ``format`` (``"urdf"``, ``"mjcf"`` or ``"closed_form"``),
     ``pin_model`` (the reduced Pinocchio model), ``rbd`` (its
@@ -369,8 +371,8 @@ class Robot:
             iq, iv = j.idx_q, j.idx_v
             if cont:
                 self._continuous.append((i - 1, iq))
-                lo.append(-math.pi)
-                hi.append(math.pi)
+                lo.append(-math.inf)
+                hi.append(math.inf)
             else:
                 lo.append(float(pin_model.lowerPositionLimit[iq]))
                 hi.append(float(pin_model.upperPositionLimit[iq]))
@@ -495,6 +497,52 @@ class Robot:
             self.pin_model, self._pin_data, self.pin_q(q), self._vec(qd, "qd"),
             self._vec(tau, "tau"),
         ).copy()  # fmt: skip
+
+    def with_payload(self, mass: float, com=(0.0, 0.0, 0.0), inertia=None, frame=None):
+        """The :class:`~tdsmc.robots.rbd.RBDModel` of this robot carrying a rigid payload.
+
+        ``mass`` (kg) with its centre of mass at ``com`` (m, in ``frame``'s axes and origin;
+        default :attr:`ee_frame`) and rotational inertia ``inertia`` (3x3, kg m^2, about the
+        centre of mass, in ``frame``'s axes; default zero: a point mass). The payload is added to
+        the body that carries the frame; the robot itself is unchanged.
+        """
+        import pinocchio as pin
+
+        problems = []
+        try:
+            mass = float(mass)
+        except (TypeError, ValueError):
+            mass = math.nan
+        if not (math.isfinite(mass) and mass >= 0.0):
+            problems.append(f"payload mass = {mass!r}: expected a finite number >= 0 (kg)")
+        c = np.asarray(com, dtype=np.float64)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            problems.append(
+                f"payload com = {np.asarray(com).tolist()}: expected 3 finite numbers (m)"
+            )
+        Ic = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=np.float64)
+        if Ic.shape != (3, 3) or not np.all(np.isfinite(Ic)):
+            problems.append("payload inertia: expected a finite 3x3 matrix (kg m^2)")
+        elif not np.allclose(Ic, Ic.T, rtol=0, atol=1e-12 * max(1.0, np.abs(Ic).max())) or (
+            np.linalg.eigvalsh(0.5 * (Ic + Ic.T))[0] < -1e-12 * max(1.0, np.abs(Ic).max())
+        ):
+            problems.append(
+                f"payload inertia = {Ic.tolist()}: expected a symmetric positive semi-definite "
+                "matrix"
+            )
+        if problems:
+            raise ValueError("; ".join(problems))
+        fid = self._frame_id(frame)
+        pm = self.pin_model.copy()
+        f = pm.frames[fid]
+        j = f.parentJoint
+        if j == 0:
+            raise ValueError(
+                f"frame = {pm.frames[fid].name!r}: fixed to the base, carries no payload"
+            )
+        Y = pin.Inertia(mass, c, 0.5 * (Ic + Ic.T))
+        pm.inertias[j] = pm.inertias[j] + f.placement.act(Y)
+        return _rbd.from_pinocchio(pm, name=f"{self.name}+payload")
 
     # ------------------------------------------------------------------------------ kinematics
 
@@ -732,8 +780,8 @@ def _load_fara(locked_joints, ee_frame) -> Robot:
     )
     # limits of the paper's experiment (section 4): torque +-[35, 55, 30] N·m; the paper gives
     # no position or velocity limits.
-    robot.position_lower = _ro([-math.pi] * 3)
-    robot.position_upper = _ro([math.pi] * 3)
+    robot.position_lower = _ro([-math.inf] * 3)
+    robot.position_upper = _ro([math.inf] * 3)
     robot.velocity_limit = _ro([math.inf] * 3)
     robot.effort_limit = _ro([35.0, 55.0, 30.0])
     return robot
