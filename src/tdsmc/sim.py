@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit, njit_inline
+from ._specialise import source_tag, specialise
 from .controllers import ControllerParams, ProposedParams, resolve
 from .controllers.common import saturate
 from .plant import (
@@ -60,35 +61,8 @@ PLANTS = ("closed-form", "mujoco")
 # specialisation gives each copy its own cache entry, which loads in milliseconds.
 
 
-def _source_tag(fn) -> str:
-    """A name for ``fn`` usable in a file name: module, name and a hash of its module's source
-    (tdsmc's cache directory is already keyed by its own sources; the hash covers a
-    controller registered from another package, whose edits would otherwise go unseen)."""
-    import hashlib
-    import inspect
-
-    py = getattr(fn, "py_func", fn)
-    try:
-        src = inspect.getsource(inspect.getmodule(py)).encode()
-    except (OSError, TypeError):  # pragma: no cover - no source (interactive definitions)
-        src = repr(py.__code__.co_code).encode()
-    mod = py.__module__.replace(".", "_")
-    return f"{mod}_{py.__name__}_{hashlib.sha256(src).hexdigest()[:10]}"
-
-
-def _specialise(template, tag: str, compile_with, **bindings):
-    """A compiled copy of the plain function ``template`` in which the global names of
-    ``bindings`` refer to the given objects; ``tag`` makes its numba cache entry its own."""
-    import types
-
-    glb = dict(template.__globals__)
-    glb.update(bindings)
-    fn = types.FunctionType(template.__code__, glb, template.__name__, template.__defaults__,
-                            template.__closure__)  # fmt: skip
-    fn.__qualname__ = f"{template.__qualname__}__{tag}"
-    fn.__module__ = template.__module__
-    fn.__doc__ = template.__doc__
-    return compile_with(fn)
+_source_tag = source_tag
+_specialise = specialise
 
 
 @njit_inline
@@ -588,22 +562,27 @@ def simulate(scenario="paper", controller="proposed", plant: str = "closed-form"
     controller's ``J_bar`` must meet the TDE condition, :func:`tdsmc.gains.check_j_bar`).
     ``plant``: ``"closed-form"`` (compiled RK4; the FARA AT2's closed form or any arm's
     compiled rigid-body tree) or ``"mujoco"``. ``substeps`` overrides the scenario's RK4
-    substeps per sample. For many runs at once, see :func:`simulate_many`.
+    substeps per sample (an integer in 1..1000, like ``[time] substeps``). For many runs at
+    once, see :func:`simulate_many`.
+
+    Everything is checked first by :func:`tdsmc.scenario.preflight` (the same checks as
+    ``tdsmc check``): any problem raises one :class:`~tdsmc.scenario.ScenarioError` listing
+    them all, before any work.
     """
     if robot is not None:
         scenario = _robot_scenario(scenario, robot)
-    job = _resolve_job(scenario, controller, plant, substeps)
-    return _run_job(job, make_reference(job[0]))
+    job, ref = _resolve_job(scenario, controller, plant, substeps)
+    return _run_job(job, ref)
 
 
 def _resolve_job(scenario, controller, plant, substeps):
-    from .scenario import Scenario, load_scenario
+    """Pre-flight one job: ``((scenario, controller, plant, substeps), reference)``."""
+    from .scenario import preflight
 
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    if plant not in PLANTS:
-        raise ValueError(f"plant: got {plant!r}; expected one of {', '.join(PLANTS)}")
-    return scenario, controller_for(scenario, controller), plant, substeps
+    # one plant per job: a sequence here is reported as a wrong value, not taken as several
+    pf = preflight(scenario, controller, plant if isinstance(plant, str) else [plant], substeps)
+    ctrl = controller_for(pf.scenario, controller if isinstance(controller, str) else pf.controller)
+    return (pf.scenario, ctrl, plant, pf.substeps), pf.reference
 
 
 def _robot_scenario(scenario, robot):
@@ -662,21 +641,54 @@ _JOB_KEYS = ("scenario", "controller", "plant", "substeps")
 
 def _job_args(job, index: int) -> tuple:
     """A job of :func:`simulate_many` -> the arguments of :func:`simulate`, in order."""
+    from .scenario import ScenarioError, _did_you_mean, _show
+
     if isinstance(job, dict):
-        unknown = sorted(set(job) - set(_JOB_KEYS))
+        unknown = [k for k in job if k not in _JOB_KEYS]
         if unknown:
-            raise ValueError(
-                f"jobs[{index}]: unknown key(s) {', '.join(map(repr, unknown))}; expected "
-                f"{', '.join(_JOB_KEYS)}"
+            hints = "".join(_did_you_mean(k, _JOB_KEYS) for k in unknown)
+            raise ScenarioError(
+                [
+                    f"jobs[{index}]: unknown key(s) {', '.join(map(_show, unknown))}{hints}; "
+                    f"expected keys among {', '.join(_JOB_KEYS)}"
+                ]
             )
         return (job.get("scenario", "paper"), job.get("controller", "proposed"),
                 job.get("plant", "closed-form"), job.get("substeps"))  # fmt: skip
     if isinstance(job, (tuple, list)) and 1 <= len(job) <= 4:
         return tuple(job) + ("paper", "proposed", "closed-form", None)[len(job) :]
-    raise ValueError(
-        f"jobs[{index}]: got {job!r}; expected a (scenario, controller) pair or a dict with "
-        f"keys among {', '.join(_JOB_KEYS)}"
+    raise ScenarioError(
+        [
+            f"jobs[{index}]: got {_show(job)}; expected a (scenario, controller[, plant"
+            f"[, substeps]]) tuple or a dict with keys among {', '.join(_JOB_KEYS)}"
+        ]
     )
+
+
+def _preflight_jobs(jobs):
+    """Pre-flight every job of :func:`simulate_many`: ``(specs, {scenario: reference})``, or
+    one ScenarioError listing the problems of every job (``jobs[i]: ...``)."""
+    from .scenario import ScenarioError
+
+    if isinstance(jobs, (str, bytes, dict)) or not hasattr(jobs, "__iter__"):
+        raise ScenarioError(
+            [f"jobs: got {type(jobs).__name__}; expected a list of jobs (tuples or dicts)"]
+        )
+    specs, refs, problems = [], {}, []
+    for i, job in enumerate(jobs):
+        try:
+            spec, ref = _resolve_job(*_job_args(job, i))
+        except ScenarioError as exc:
+            problems.extend(
+                line if line.startswith(f"jobs[{i}]") else f"jobs[{i}]: {line}"
+                for line in str(exc).splitlines()
+            )
+            continue
+        specs.append(spec)
+        refs.setdefault(spec[0], ref)
+    if problems:
+        raise ScenarioError(problems)
+    return specs, refs
 
 
 def default_workers() -> int:
@@ -693,7 +705,9 @@ def simulate_many(jobs, n_workers: int | None = None) -> list[Result]:
     A job is a ``(scenario, controller)`` pair (optionally followed by ``plant`` and
     ``substeps``, as the positional arguments of :func:`simulate`) or a dict with keys among
     ``scenario``, ``controller``, ``plant``, ``substeps``. Each result is identical, bit for bit,
-    to ``simulate(*job)`` (only ``wall_time_s`` differs).
+    to ``simulate(*job)`` (only ``wall_time_s`` differs). Every job is checked first
+    (:func:`tdsmc.scenario.preflight`): the problems of all jobs are raised together, as one
+    :class:`~tdsmc.scenario.ScenarioError` with lines ``jobs[i]: ...``, before any run starts.
 
     The reference trajectory is computed once per distinct scenario and the disturbance table
     (:func:`stage_disturbances`) once per distinct scenario and substeps, in the calling
@@ -703,18 +717,16 @@ def simulate_many(jobs, n_workers: int | None = None) -> list[Result]:
     the inputs, building the result) take turns. MuJoCo jobs (``plant="mujoco"``) run their
     Python loop under the GIL and gain little. The first exception raised by a job is re-raised.
     """
-    specs = [_resolve_job(*_job_args(job, i)) for i, job in enumerate(jobs)]
-    refs: dict = {}
+    specs, refs = _preflight_jobs(jobs)
     tomls: dict = {}
     dists: dict = {}
     keys = []
     for sc, ctrl, plant, substeps in specs:
-        if sc not in refs:
-            refs[sc] = make_reference(sc)
+        if sc not in tomls:
             tomls[sc] = sc.to_toml()
         key = None
         if plant == "closed-form":
-            key = (sc, sc.time.substeps if substeps is None else int(substeps))
+            key = (sc, substeps)
             if key not in dists:
                 li = prepare(sc, ctrl, ref=refs[sc], substeps=substeps)
                 dists[key] = stage_disturbances(li)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import difflib
 
-from .base import ControllerError, ControllerParams
+from .base import ControllerError, ControllerParams, StepInputError, StepOutputError
 from .ctc import CTCParams
 from .gntsmc import GNTSMCParams
 from .nftsmc import NFTSMCParams
@@ -81,6 +81,8 @@ __all__ = [
     "NTSMCParams",
     "PDGParams",
     "ProposedParams",
+    "StepInputError",
+    "StepOutputError",
     "controller_class",
     "register",
     "resolve",
