@@ -335,3 +335,18 @@ def test_default_gains_scale_the_torque_gains_only():
         assert getattr(p, f) == getattr(paper, f)
     assert sim.controller_for(sc, "ntsmc") == tdsmc.NTSMCParams()
     assert math.isclose(gains.J_PAPER, 1.0 / 3.0)
+
+
+@pytest.mark.parametrize("plant_name", ["closed-form", "mujoco"])
+def test_an_mjcf_robot_runs_through_the_cli_on_both_plants(tmp_path, plant_name):
+    from tdsmc.robots import export
+
+    path = export.write_mjcf(tmp_path / "fara.xml")
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["simulate", "--robot", str(path), "-c", "proposed", "--plant",
+                            plant_name, "-o", str(out), "-q"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["plant"] == plant_name and max(m["rmse"]) < 1e-5
+    sc = Scenario.from_toml((out / "scenario.toml").read_text())
+    assert sc.robot.mjcf == str(path.resolve()) and sc.joint_reference is not None
