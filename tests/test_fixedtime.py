@@ -402,6 +402,48 @@ def test_t_s_bounds_every_joint(joints, l5, l6, a2, r2):
 # --------------------------------------------------------------------------------------------
 
 nonneg_vec = st.lists(st.floats(0.0, 1e3), min_size=1, max_size=8)
+BIG = 1e15  # a gain so large that its term of a two-term bound vanishes (relative 1e-15)
+
+
+def lemma3_factors(bound, l_hi, l_lo, n, **kw):
+    """The Lemma-3 factors c_hi, c_lo that tdsmc's two-term bound (T_c of eq. 45 or T_r of eq.
+    57) uses, recovered from the function itself: it is Lemma 1 with p1 = c_hi m_hi and
+    p2 = c_lo m_lo, so with one gain huge the other term alone remains."""
+    w_hi, w_lo = 0.5 * (l_hi + 1.0), 0.5 * (l_lo + 1.0)
+    t_hi = bound([1.0] * n, [BIG] * n, l_hi, l_lo, n=n, **kw)  # = 1/(c_hi (w_hi - 1))
+    t_lo = bound([BIG] * n, [1.0] * n, l_hi, l_lo, n=n, **kw)  # = 1/(c_lo (1 - w_lo))
+    return w_hi, w_lo, 1.0 / (t_hi * (w_hi - 1.0)), 1.0 / (t_lo * (1.0 - w_lo))
+
+
+@PROPS
+@given(nonneg_vec, st.floats(1.05, 3.0), st.floats(0.55, 0.95))
+def test_lemma3_factors_of_t_c_are_valid_and_tight(x, l3, l4):
+    """eq. (44) via Lemma 3: with x_i = gamma_i^2 and V1 = sum(x)/2, tdsmc's T_c must use
+    m3_bar = c3 m3 with sum x_i^w3 >= c3 V1^w3 (the first inequality, theta = w3 > 1: c3 =
+    n^(1-w3) 2^w3) and m4_bar = c4 m4 with sum x_i^w4 >= c4 V1^w4 (the second, theta = w4 < 1:
+    c4 = 2^w4), for every x, and no larger (equality at equal x_i, resp. one nonzero x_i)."""
+    x = np.array(x)
+    n = x.size
+    w3, w4, c3, c4 = lemma3_factors(t_c_bound, l3, l4, n)
+    V1 = 0.5 * x.sum()
+    assert np.sum(x**w3) >= c3 * V1**w3 * (1 - 1e-9)
+    assert np.sum(x**w4) >= c4 * V1**w4 * (1 - 1e-9)
+    ones = np.ones(n)
+    assert np.sum(ones**w3) == pytest.approx(c3 * (0.5 * n) ** w3, rel=1e-9)  # tight
+    e1 = np.zeros(n)
+    e1[0] = 1.0
+    assert np.sum(e1**w4) == pytest.approx(c4 * 0.5**w4, rel=1e-9)  # tight
+
+
+@PROPS
+@given(st.integers(1, 8), st.floats(1.05, 3.0), st.floats(0.55, 0.95), st.floats(0.1, 5.0))
+def test_lemma3_factors_of_t_r_are_those_of_t_c_over_jbar(n, l7, l8, jbar):
+    """eq. (57) is eq. (45) with the gains divided by lambda_max(J_bar): same Lemma-3 factors."""
+    w7, w8, c7, c8 = lemma3_factors(t_r_bound, l7, l8, n, jbar_max=jbar)
+    _, _, c3, c4 = lemma3_factors(t_c_bound, l7, l8, n)
+    assert c7 * jbar == pytest.approx(c3, rel=1e-9)
+    assert c8 * jbar == pytest.approx(c4, rel=1e-9)
+    assert c3 == pytest.approx(n ** (1 - w7) * 2**w7, rel=1e-9)
 
 
 @PROPS
@@ -525,3 +567,94 @@ def test_valid_parameters_construct_and_h_coerced():
 def test_invalid_bound_arguments_raise(call, name):
     with pytest.raises(ValueError, match=rf"\b{name}\b"):
         call()
+
+
+# --------------------------------------------------------------------------------------------
+# edges found by mutation testing (scripts/mutate.py; docs/reliability.md)
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+def test_rhs_between_one_and_two_uses_the_outer_exponents(sys):
+    """1 < |y| < 2 (no sample of the logspace grid above falls there): array path == scalar
+    path == the outer-exponent formula."""
+    ys = np.array([1.2, -1.5, 1.9])
+    np.testing.assert_allclose(sys.rhs(ys), [sys.rhs(float(y)) for y in ys], rtol=1e-14)
+    mt1 = remark1_systems()[0]
+    if sys is mt1:  # y' = -2 [y]^1.5 - 2 [y]^0.7 (Remark 1)
+        assert sys.rhs(1.5) == pytest.approx(-(2 * 1.5**1.5 + 2 * 1.5**0.7), rel=1e-14)
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+def test_settling_time_between_two_states_above_one(sys):
+    """Both ends above 1 (only the outer phase): additive, positive, and the NaN check."""
+    for y0, y1 in ((3.0, 1.5), (100.0, 1.2), (1.7, 1.1)):
+        part = sys.settling_time(y0, y1)
+        assert part > 0
+        assert sys.settling_time(y0) == pytest.approx(part + sys.settling_time(y1), rel=1e-10)
+    with pytest.raises(ValueError, match="NaN"):
+        sys.settling_time(math.nan)
+    with pytest.raises(ValueError, match="NaN"):
+        sys.settling_time(1.0, math.nan)
+
+
+def test_infinite_parameters_and_durations_are_rejected():
+    with pytest.raises(ValueError, match="p1"):
+        lemma1_bound(math.inf, 2.0, 1.5, 0.7)
+    with pytest.raises(ValueError, match="j1"):
+        lemma1_bound(2.0, 2.0, math.inf, 0.7)
+    mt1 = remark1_systems()[0]
+    with pytest.raises(ValueError, match="t_end"):
+        mt1.simulate(1.0, math.inf, 0.01)
+    with pytest.raises(ValueError, match="dt"):
+        mt1.simulate(1.0, 1.0, math.inf)
+
+
+def test_simulate_grid_length_and_1d_initial_states():
+    mt1 = remark1_systems()[0]
+    t, _ = mt1.simulate(1.0, 0.21, 0.1)  # 2.1 steps -> k = 0..3
+    assert len(t) == 4
+    t, _ = mt1.simulate(1.0, 0.2, 0.1)  # exactly 2 steps (up to rounding) -> k = 0..2
+    assert len(t) == 3
+    t, y = mt1.simulate([0.5, -2.0], 0.1, 0.01)
+    assert y.shape == (11, 2)
+    np.testing.assert_array_equal(y[:, 0], mt1.simulate(0.5, 0.1, 0.01)[1])
+
+
+def test_mt3_at_huge_states_and_defaults():
+    """|y| = 1e200: ln(r |y|^h) > 700, P(y) = a to double precision; the scalar path (which
+    guards exp against overflow) equals the array path and stays finite. h defaults to 2."""
+    mt3 = remark1_systems()[2]
+    y = 1e200
+    assert math.isfinite(mt3.rhs(y))
+    assert mt3.rhs(y) == pytest.approx(float(mt3.rhs(np.array([y]))[0]), rel=1e-12)
+    assert mt3.rhs(y) == pytest.approx(-(2 * y**1.5 + 2 * y ** (1 / 0.7)) / 0.2, rel=1e-12)
+    assert MT3(2.0, 2.0, 1.5, 0.7, 0.2, 20.0).h == 2
+
+
+def test_systems_are_frozen():
+    import dataclasses
+
+    for sys in remark1_systems():
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            sys.a = 0.5  # noqa: B010
+
+
+@pytest.mark.parametrize("sys", remark1_systems(), ids=["MT1", "MT2", "MT3"])
+@pytest.mark.parametrize("y0", [0.3, 1.7, 10.0, -4.0])
+def test_simulated_arrival_is_the_first_sample_after_the_exact_settling_time(sys, y0):
+    """The step halving near y = 0 neither sets y = 0 early nor late: at dt = 10 ms the first
+    zero sample is exactly the first grid time at or after the quadrature's settling time."""
+    dt = 0.01
+    T = sys.settling_time(y0)
+    _, y = sys.simulate(y0, T + 5 * dt, dt)
+    assert int(np.nonzero(y == 0.0)[0][0]) == math.ceil(T / dt)
+
+
+@NO_QUAD_WARNINGS
+@pytest.mark.parametrize("y0", [0.5, 3.0, math.inf])
+def test_mt1_settling_time_with_exponents_a_quarter_apart(y0):
+    """Exponents 1.125 and 0.875 (difference exactly 0.25, an edge of the log-space rate's special case
+    d == 0): still the closed form."""
+    sys = MT1(2.0, 3.0, 1.125, 0.875)
+    assert sys.settling_time(y0) == pytest.approx(mt1_closed_form(2.0, 3.0, 1.125, 0.875, y0), rel=1e-8)
