@@ -198,6 +198,8 @@ def simulate(
     from .sim import simulate as _simulate
 
     problems: list[str] = []
+    if not isinstance(robot, str):  # also when called as a function without it (rerun)
+        robot = None
     if robot is not None and scenario != "paper":
         problems.append("--robot: give either --scenario or --robot (its default task), not both")
         sc = None
