@@ -322,7 +322,8 @@ def test_baselines_saturate_too(name):
 # ------------------------------------------------------------------------------------------
 
 #: one positive gain per controller class (a per-joint one: a number or one per joint)
-GAIN = {"proposed": "m7", "ntsmc": "kappa1", "nftsmc": "kappa2", "gntsmc": "L", "ctc": "Kp"}
+GAIN = {"proposed": "m7", "ntsmc": "kappa1", "nftsmc": "kappa2", "gntsmc": "L", "ctc": "Kp",
+        "pdg": "Kd"}
 
 
 @pytest.mark.parametrize("name", list(REGISTRY))
@@ -500,11 +501,11 @@ def test_model_based_law_needs_its_model():
 
 
 def test_a_law_defined_outside_tdsmc_is_checked_in_python():
-    """A subclass whose kernel the compiled dispatch does not know takes the Python-checked
-    path: the same checks, the same result as the compiled one."""
+    """A controller class defined outside tdsmc gets the same checked step (compiled for its
+    kernel, tdsmc.controllers._checked.checked_step_for): the same checks, the same result."""
 
     class MyCTC(CTCParams):
-        kernel_id = 99
+        pass
 
     mine, ref_law = MyCTC().make_step(3, tau_max=TAU_MAX), CTCParams().make_step(3, tau_max=TAU_MAX)
     q, qd, ref = _step_args()

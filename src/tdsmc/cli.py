@@ -173,6 +173,14 @@ def simulate(
         help="Simulated time (default: the scenario's time.duration_s). An RMSE window that "
         "ended at the scenario's end ends at the new one.",
     ),
+    robot: str = typer.Option(
+        None,
+        "--robot",
+        "-r",
+        metavar="NAME|FILE",
+        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2) or a .urdf / .xml "
+        "(MJCF) file, on its default task.",
+    ),
     out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
                            "replaced, one holding other files is refused)."),  # fmt: skip
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
@@ -185,14 +193,25 @@ def simulate(
     from . import controllers as C
     from .io import RunDir, atomic_write_json, atomic_write_text, output_dir_problems, versions
     from .report import _json_clean, _make_progress, overview_figure, save_figure
-    from .scenario import load_scenario
+    from .scenario import Scenario, load_scenario
+    from .sim import controller_for
     from .sim import simulate as _simulate
 
     problems: list[str] = []
-    sc = _collect(problems, load_scenario, scenario)
+    if not isinstance(robot, str):  # also when called as a function without it (rerun)
+        robot = None
+    if robot is not None and scenario != "paper":
+        problems.append("--robot: give either --scenario or --robot (its default task), not both")
+        sc = None
+    elif robot is not None:
+        sc = _collect(problems, Scenario.for_robot, robot)
+    else:
+        sc = _collect(problems, load_scenario, scenario)
     ctrl = _collect(problems, C.resolve, controller)
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
+    if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
+        ctrl = _collect(problems, controller_for, sc, controller)
     problems += output_dir_problems(out, "--out")
     if problems:
         _bad_input(problems)
@@ -408,14 +427,28 @@ def export(
 @_guard
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:
     """Validate a scenario without running it: every check a run makes before it starts
-    (fields, reference path, initial state, memory), all problems at once."""
+    (fields, reference path, initial state, memory), all problems at once; print the TDE
+    condition of the proposed controller's J_bar (the worst ||I - M(q)^-1 J_bar|| along the
+    reference, < 1 needed) and where."""
+    from .controllers import ControllerError
+    from .gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
     from .scenario import ScenarioError, preflight
+    from .sim import controller_for
 
     try:
         pf = preflight(scenario)
-    except ScenarioError as e:
+        ctrl = controller_for(pf.scenario, "proposed")
+        t, Ms = mass_along_reference(pf.scenario, pf.reference)
+    except (ScenarioError, ControllerError) as e:
         _fail(str(e))
     typer.echo(f"{scenario}: valid ({pf.summary()})")
+    worst, k = tde_condition(Ms, ctrl.J_bar)
+    q = pf.reference.q[k * REFERENCE_STRIDE]
+    typer.echo(
+        f"TDE condition, proposed J_bar = [{', '.join(f'{x:.4g}' for x in ctrl.J_bar)}]: worst "
+        f"||I - M(q)^-1 J_bar|| = {worst:.4f} (< 1 needed) at t = {t[k]:.4g} s, "
+        f"q_ref = [{', '.join(f'{x:.4g}' for x in q)}] rad"
+    )
 
 
 # ----------------------------------------------------------------------------------- studies

@@ -8,9 +8,9 @@ At each sample ``t_k = k K`` (``k = 0 .. n-1``):
 3. ``tau_applied_k = sat(tau_cmd_k)`` (eq. 33) is held over ``[t_k, t_k+1)``;
 4. the plant (eq. 25 with friction and disturbance) advances by ``substeps`` RK4 steps.
 
-The loop for the closed-form plant is one compiled function (:func:`run_closed_form`); the
-MuJoCo plant runs the same compiled controller sample (:func:`control_sample_into`) from a
-Python loop around ``mj_step``. :func:`simulate_many` runs many closed loops on all cores.
+The loop is written once (:func:`_closed_loop`) and compiled per controller kernel and robot
+kind (:func:`closed_loop`); the MuJoCo plant runs the same compiled controller sample
+(:func:`control_sample_into_for`) from a Python loop around ``mj_step``. :func:`simulate_many` runs many closed loops on all cores.
 See docs/performance.md for what the compiled loop costs and why it is written as it is.
 """
 
@@ -25,42 +25,51 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit, njit_inline
-from .controllers import ControllerParams
+from ._specialise import source_tag, specialise
+from .controllers import ControllerParams, ProposedParams, resolve
 from .controllers.common import saturate
-from .controllers.ctc import ctc_kernel
-from .controllers.gntsmc import gntsmc_kernel
-from .controllers.nftsmc import nftsmc_kernel
-from .controllers.ntsmc import ntsmc_kernel
-from .controllers.proposed import proposed_kernel
-from .plant import disturbance_table, rk4_substeps_tabulated
+from .plant import (
+    disturbance_table,
+    rk4_substeps_tabulated,
+    rk4_substeps_tree,
+    tree_plant_data,
+    true_plant,
+)
 from .reference import initial_state, make_reference
 from .result import Result
 from .robots import fara_at2 as _fara
+from .robots import rbd as _rbd
 
 STATUS = {0: "ok", 1: "nonfinite", 2: "diverged", 3: "nonfinite"}
 PLANTS = ("closed-form", "mujoco")
 
 
-@njit_inline
-def _dispatch(kid, p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io):
-    """Run the kernel of controller ``kid`` (its ``kernel_id``). :func:`run_closed_form` has
-    its own copy of this branch (tests/test_jit_equivalence.py checks that they agree)."""
-    if kid == 0:
-        ctc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 1:
-        proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 2:
-        ntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 3:
-        nftsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 4:
-        gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
+# ----------------------------------------------------------------- one loop, specialised
+#
+# The closed loop is written once, as the plain-Python template :func:`_closed_loop` below. It
+# calls three functions by global name: ``KERNEL`` (the controller's compiled law,
+# ``ControllerParams.kernel``), ``NOMINAL_MODEL`` (the nominal M0, h0 of the model-based laws)
+# and ``PLANT_SUBSTEPS`` (the plant's RK4 substeps over one sample). :func:`closed_loop` binds
+# them and compiles one copy of the template per (controller kernel, robot kind): numba inlines
+# the three functions into that copy, so there is no branch on the controller at run time and
+# nothing to edit here when a controller or a robot kind is added (docs/extending.md).
+#
+# Why not pass the kernel as an argument? Numba accepts a compiled function as an argument
+# (and as a closure variable), but then its on-disk cache never hits: the cache key holds the
+# function's type, whose identity differs in every process, so every process would recompile
+# the loop (10-30 s). Binding by global name under a distinct ``__qualname__`` per
+# specialisation gives each copy its own cache entry, which loads in milliseconds.
+
+
+_source_tag = source_tag
+_specialise = specialise
 
 
 @njit_inline
 def nominal_model(scales, rp, q, qd, M0, h0):
     """Fill ``M0 = s_M M(q)`` and ``h0 = s_C C(q, qd) qd + s_G G(q)`` (the nominal J0 and
-    V0 qd + G0 of the model-based laws) in place, ``scales = (s_M, s_C, s_G)``."""
+    V0 qd + G0 of the model-based laws) in place, ``scales = (s_M, s_C, s_G)``; the FARA AT2's
+    closed form (``rp`` its parameter vector)."""
     m00, m11, m12, m22, c0, c1, c2, g1, g2 = _fara.dynamics_scalars(
         _fara.as3(q), _fara.as3(qd), _fara.rp_tuple(rp)
     )
@@ -80,60 +89,63 @@ def nominal_model(scales, rp, q, qd, M0, h0):
 
 
 @njit_inline
-def control_sample_into(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref, qdd_ref,
-                        tau_max, M0, h0, tau_cmd, tau_app, io):  # fmt: skip
-    """:func:`control_sample` with caller-provided ``M0`` (n, n) and ``h0`` (n) work arrays.
-
-    For a law that uses the nominal model they are overwritten with it; otherwise they are
-    passed to the kernel as they are (the simulator keeps them at zero). Allocates nothing.
-    """
+def nominal_model_tree(scales, data, q, qd, M0, h0):
+    """:func:`nominal_model` for any arm: ``M0 = s_M M(q)`` (CRBA), ``h0 = s_C C(q, qd) qd +
+    s_G G(q)`` (two RNEA passes: the bias and the gravity) from the compiled tree of
+    :mod:`tdsmc.robots.rbd`; ``data = (rb, work, scratch)`` (:func:`tdsmc.plant.tree_plant_data`
+    of the nominal model). A zero scale skips its term (``model_terms = "gravity"``)."""
+    rb = data[0]
+    work = data[1]
+    sc = data[2]
     n = q.shape[0]
-    if uses_model:
-        nominal_model(scales, rp, q, qd, M0, h0)
-    _dispatch(kid, p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_cmd, io)
-    for i in range(n):
-        if not np.isfinite(tau_cmd[i]):
-            return False
-    saturate(tau_cmd, tau_max, tau_app)
-    return True
+    s_m, s_c, s_g = scales[0], scales[1], scales[2]
+    if s_m != 0.0:
+        _rbd.crba_into(rb, q, M0, work)
+        for i in range(n):
+            for j in range(n):
+                M0[i, j] = s_m * M0[i, j]
+    else:
+        for i in range(n):
+            for j in range(n):
+                M0[i, j] = 0.0
+    g = sc[0]
+    _rbd.gravity_into(rb, q, g, work)
+    if s_c != 0.0:
+        b = sc[1]
+        _rbd.bias_into(rb, q, qd, b, work)
+        for i in range(n):
+            h0[i] = s_c * (b[i] - g[i]) + s_g * g[i]
+    else:
+        for i in range(n):
+            h0[i] = s_g * g[i]
 
 
-@njit
-def control_sample(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref, qdd_ref,
-                   tau_max, tau_cmd, tau_app, io):  # fmt: skip
-    """One controller sample with the nominal model (J0 = s_M M, V0 qd + G0 = s_C C qd + s_G G)
-    evaluated when the law needs it, followed by saturation (eq. 33). Returns False when the
-    commanded torque is not finite."""
-    n = q.shape[0]
-    M0 = np.zeros((n, n))
-    h0 = np.zeros(n)
-    return control_sample_into(kid, p, state, uses_model, scales, rp, t, q, qd, q_ref, qd_ref,
-                               qdd_ref, tau_max, M0, h0, tau_cmd, tau_app, io)  # fmt: skip
+#: robot kind -> (nominal-model function, plant-substeps function) bound into the loop. Each
+#: pair shares one calling convention: ``NOMINAL_MODEL(scales, model, q, qd, M0, h0)`` and
+#: ``PLANT_SUBSTEPS(k, q, qd, tau_applied, h, substeps, model, viscous, coulomb, dist)`` with
+#: ``model`` the robot's data as the loop receives it: the FARA AT2's parameter vector for its
+#: closed form (the fast path of the paper's scenario), the tuple of arrays of
+#: :func:`tdsmc.plant.tree_plant_data` for any arm (``"tree"``).
+ROBOT_KINDS: dict[str, tuple] = {
+    "fara_at2": (nominal_model, rk4_substeps_tabulated),
+    "tree": (nominal_model_tree, rk4_substeps_tree),
+}
 
 
-@njit_inline
-def _state_status(q, qd, max_q, max_qd):
-    for i in range(q.shape[0]):
-        if not (np.isfinite(q[i]) and np.isfinite(qd[i])):
-            return 1
-        if abs(q[i]) > max_q or abs(qd[i]) > max_qd:
-            return 2
-    return 0
+def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, q0, qd0, q_ref, qd_ref,
+                 qdd_ref, K, substeps, tau_max, viscous, coulomb, dist, max_q, max_qd, out_q,
+                 out_qd, out_tau_cmd, out_tau_app, out_int):  # fmt: skip
+    """The whole closed loop; returns ``(status_code, n_valid)``.
 
-
-@njit
-def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_ref, qdd_ref, K,
-                    substeps, tau_max, viscous, coulomb, dist, max_q, max_qd, out_q, out_qd,
-                    out_tau_cmd, out_tau_app, out_int):  # fmt: skip
-    """The whole closed loop on the closed-form plant; returns ``(status_code, n_valid)``.
-
-    ``dist`` is the disturbance at the RK4 stage times, :func:`tdsmc.plant.disturbance_table`.
+    ``plant_model`` is the true plant's data, ``nominal_data`` the model-based laws' nominal
+    model (``scales`` = (s_M, s_C, s_G) applied to it); ``dist`` the disturbance at the RK4
+    stage times, :func:`tdsmc.plant.disturbance_table`.
 
     Writes samples ``0 .. n_valid-1`` of the output arrays (``out_int`` has shape
     ``(n_internals, n_steps, n)``, one contiguous block per internal signal); status 0 ok,
     1 non-finite state, 2 diverged state, 3 non-finite controller output (at sample ``n_valid``).
-    Allocates only a few work vectors: the plant and the nominal model run on tuples in
-    registers (:mod:`tdsmc.plant`), and the glue functions are inlined.
+    Allocates only a few work vectors; the controller kernel, the nominal model and the plant
+    are inlined (see :func:`closed_loop`).
     """
     n_steps = q_ref.shape[0]
     n = q0.shape[0]
@@ -159,19 +171,8 @@ def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_re
             qdr[i] = qd_ref[k, i]
             qddr[i] = qdd_ref[k, i]
         if uses_model:
-            nominal_model(scales, rp, q, qd, M0, h0)
-        # the dispatch of _dispatch, written out: numba inlines each kernel here directly, without
-        # the extra reference counting of inlining _dispatch's own array parameters (~7 %)
-        if kid == 0:
-            ctc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 1:
-            proposed_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 2:
-            ntsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 3:
-            nftsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
-        elif kid == 4:
-            gntsmc_kernel(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)
+            NOMINAL_MODEL(scales, nominal_data, q, qd, M0, h0)  # noqa: F821 (bound per copy)
+        KERNEL(p, state, t, q, qd, qr, qdr, qddr, M0, h0, tau_cmd, io)  # noqa: F821
         bad = False
         for i in range(n):
             if not np.isfinite(tau_cmd[i]):
@@ -188,20 +189,95 @@ def run_closed_form(kid, p, state, uses_model, scales, rp, q0, qd0, q_ref, qd_re
                 out_int[j, k, i] = io[j, i]
         if k == n_steps - 1:
             break
-        rk4_substeps_tabulated(k, q, qd, tau_app, h, substeps, rp, viscous, coulomb, dist)
+        PLANT_SUBSTEPS(k, q, qd, tau_app, h, substeps, plant_model, viscous, coulomb, dist)  # noqa: F821
     return 0, n_steps
+
+
+def _control_sample_into(p, state, uses_model, scales, nominal_data, t, q, qd, q_ref, qd_ref,
+                         qdd_ref, tau_max, M0, h0, tau_cmd, tau_app, io):  # fmt: skip
+    """One controller sample with caller-provided ``M0`` (n, n) and ``h0`` (n) work arrays:
+    the nominal model (J0 = s_M M, V0 qd + G0 = s_C C qd + s_G G) when the law uses it, the
+    law, saturation (eq. 33). Returns False when the commanded torque is not finite.
+
+    For a law that uses the nominal model ``M0, h0`` are overwritten with it; otherwise they
+    are passed to the kernel as they are (the simulator keeps them at zero). Allocates nothing.
+    """
+    n = q.shape[0]
+    if uses_model:
+        NOMINAL_MODEL(scales, nominal_data, q, qd, M0, h0)  # noqa: F821 (bound per copy)
+    KERNEL(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_cmd, io)  # noqa: F821
+    for i in range(n):
+        if not np.isfinite(tau_cmd[i]):
+            return False
+    saturate(tau_cmd, tau_max, tau_app)
+    return True
+
+
+_LOOPS: dict = {}
+
+
+def _bound(template, kernel, robot_kind: str, compile_with):
+    key = (template.__name__, kernel, robot_kind)
+    fn = _LOOPS.get(key)
+    if fn is None:
+        try:
+            nominal, substeps_fn = ROBOT_KINDS[robot_kind]
+        except KeyError:
+            raise ValueError(
+                f"robot kind: got {robot_kind!r}; expected one of {', '.join(ROBOT_KINDS)}"
+            ) from None
+        tag = f"{_source_tag(kernel)}__{robot_kind}"
+        fn = _specialise(template, tag, compile_with, KERNEL=kernel, NOMINAL_MODEL=nominal,
+                         PLANT_SUBSTEPS=substeps_fn)  # fmt: skip
+        _LOOPS[key] = fn
+    return fn
+
+
+def closed_loop(kernel, robot_kind: str = "fara_at2"):
+    """The compiled closed loop for controller ``kernel`` on a robot of kind ``robot_kind``
+    (:data:`ROBOT_KINDS`): :func:`_closed_loop` with the three functions bound, compiled on
+    first use (or loaded from numba's cache) and kept for the process."""
+    return _bound(_closed_loop, kernel, robot_kind, njit)
+
+
+def control_sample_into_for(kernel, robot_kind: str = "fara_at2"):
+    """The compiled :func:`_control_sample_into` for ``kernel`` (used by the MuJoCo loop)."""
+    return _bound(_control_sample_into, kernel, robot_kind, njit)
+
+
+def control_sample(li, state, t, q, qd, q_ref, qd_ref, qdd_ref, tau_cmd, tau_app, io):
+    """One controller sample of the loop prepared in ``li`` (:func:`prepare`), from Python:
+    the nominal model when the law uses it, the law, saturation (eq. 33). Updates ``state``
+    and writes ``tau_cmd``, ``tau_app``, ``io`` in place; returns False when the commanded
+    torque is not finite."""
+    n = q.shape[0]
+    fn = control_sample_into_for(li.kernel, li.robot_kind)
+    return fn(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd, q_ref, qd_ref,
+              qdd_ref, li.tau_max, np.zeros((n, n)), np.zeros(n), tau_cmd, tau_app, io)  # fmt: skip
+
+
+@njit_inline
+def _state_status(q, qd, max_q, max_qd):
+    for i in range(q.shape[0]):
+        if not (np.isfinite(q[i]) and np.isfinite(qd[i])):
+            return 1
+        if abs(q[i]) > max_q or abs(qd[i]) > max_qd:
+            return 2
+    return 0
 
 
 @dataclass(frozen=True)
 class LoopInputs:
     """Everything the compiled loop needs, prepared from a scenario and a controller."""
 
-    kid: int
+    kernel: object
     p: np.ndarray
     state: np.ndarray
     uses_model: bool
     scales: np.ndarray
-    rp: np.ndarray
+    robot_kind: str
+    plant_model: object
+    nominal_data: object
     q0: np.ndarray
     qd0: np.ndarray
     q_ref: np.ndarray
@@ -222,9 +298,15 @@ class LoopInputs:
 
 
 def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> LoopInputs:
-    """Pack a scenario and a controller into the compiled loop's arguments."""
-    robot = scenario.robot_model()
-    n = robot.n_dof
+    """Pack a scenario and a controller into the compiled loop's arguments.
+
+    The paper's robot with the plant as described runs on its closed form (robot kind
+    ``"fara_at2"``); every other case on the compiled tree (``"tree"``): the true plant is
+    :func:`tdsmc.plant.true_plant` (payload, link scales, armature; the damping is added to the
+    viscous friction), the model-based laws' nominal model the robot as described (``ctc``:
+    the true plant's rigid body, as its exact-model yardstick).
+    """
+    n = scenario.n_dof
     if ref is None:
         ref = make_reference(scenario)
     K = float(scenario.time.sample_time_s)
@@ -234,16 +316,33 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
     else:
         u = scenario.uncertainty
         scales = np.array([u.inertia_scale, u.coriolis_scale, u.gravity_scale], dtype=np.float64)
+    if controller.model_terms == "gravity":  # M0 = 0, h0 = G0 (0 * x is exactly 0 or -0)
+        scales = np.array([0.0, 0.0, scales[2]])
     viscous, coulomb = scenario.friction_arrays()
     d_joint, d_amp, d_omega, d_phase = scenario.disturbance_arrays()
     q0, qd0 = initial_state(scenario, ref)
+    unc = scenario.uncertainty
+    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints and (
+        unc.plant_is_nominal
+    ):
+        robot_kind = "fara_at2"
+        plant_model = nominal_data = scenario.robot_model().rp
+    else:
+        robot_kind = "tree"
+        robot = scenario.robot_info()
+        plant_rbd = true_plant(robot, unc)
+        plant_model = tree_plant_data(plant_rbd)
+        nominal_data = tree_plant_data(plant_rbd if controller.name == "ctc" else robot.rbd)
+        viscous = viscous + np.asarray(unc.damping, dtype=np.float64)
     return LoopInputs(
-        kid=controller.kernel_id,
+        kernel=type(controller).kernel,
         p=controller.pack(n, K, tau_max),
         state=controller.init(n),
         uses_model=bool(controller.uses_model),
         scales=scales,
-        rp=robot.rp,
+        robot_kind=robot_kind,
+        plant_model=plant_model,
+        nominal_data=nominal_data,
         q0=q0,
         qd0=qd0,
         q_ref=ref.q,
@@ -271,9 +370,10 @@ def _alloc(li: LoopInputs):
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase):
+def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase, n_dof=3):
     table = disturbance_table(K, n_steps, substeps, np.frombuffer(d_joint, dtype=np.int64),
-                              *(np.frombuffer(a) for a in (d_amp, d_omega, d_phase)))  # fmt: skip
+                              *(np.frombuffer(a) for a in (d_amp, d_omega, d_phase)),
+                              n_dof)  # fmt: skip
     table.flags.writeable = False
     return table
 
@@ -285,6 +385,7 @@ def stage_disturbances(li: LoopInputs) -> np.ndarray:
         float(li.K), int(li.q_ref.shape[0]), int(li.substeps),
         *(np.ascontiguousarray(a).tobytes() for a in (li.d_joint.astype(np.int64), li.d_amp,
                                                        li.d_omega, li.d_phase)),
+        int(li.q0.shape[0]),
     )  # fmt: skip
 
 
@@ -292,10 +393,11 @@ def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
     if dist is None:
         dist = stage_disturbances(li)
     out = _alloc(li)
-    code, n_valid = run_closed_form(
-        li.kid, li.p, li.state.copy(), li.uses_model, li.scales, li.rp, li.q0, li.qd0, li.q_ref,
-        li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous, li.coulomb, dist,
-        li.max_q, li.max_qd, *out,
+    loop = closed_loop(li.kernel, li.robot_kind)
+    code, n_valid = loop(
+        li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data, li.q0,
+        li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous,
+        li.coulomb, dist, li.max_q, li.max_qd, *out,
     )  # fmt: skip
     return code, n_valid, out
 
@@ -312,14 +414,15 @@ def _run_mujoco(li: LoopInputs, robot_params):
     tau_cmd, tau_app = np.empty(n), np.empty(n)
     M0, h0 = np.zeros((n, n)), np.zeros(n)
     io = np.zeros((li.n_int, n))
+    sample = control_sample_into_for(li.kernel, li.robot_kind)
     for k in range(n_steps):
         t = k * li.K
         st = _state_status(q, qd, li.max_q, li.max_qd)
         if st != 0:
             return st, k, (out_q, out_qd, out_tc, out_ta, out_int)
-        ok = control_sample_into(li.kid, li.p, state, li.uses_model, li.scales, li.rp, t, q, qd,
-                                 li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0,
-                                 tau_cmd, tau_app, io)  # fmt: skip
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
+                    tau_app, io)  # fmt: skip
         if not ok:
             return 3, k, (out_q, out_qd, out_tc, out_ta, out_int)
         out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
@@ -331,20 +434,143 @@ def _run_mujoco(li: LoopInputs, robot_params):
     return 0, n_steps, (out_q, out_qd, out_tc, out_ta, out_int)
 
 
+def mujoco_robot_model(scenario, dt_engine: float):
+    """The MuJoCo model of the scenario's true plant: :func:`tdsmc.robots.loader.mujoco_model`
+    of its robot (RK4 at ``dt_engine``) with, when ``[uncertainty]`` changes the plant, the
+    inertial parameters of :func:`tdsmc.plant.true_plant` written into it: body ``i`` (moved by
+    joint ``i``) gets that model's mass, centre of mass and rotational inertia (principal axes),
+    the bodies welded to it none (they are merged into it, as Pinocchio merges fixed links),
+    and the armature. A forward-dynamics check on random states makes sure the two agree (to
+    1e-8), so that a robot whose MuJoCo body frames are not its joint frames is refused rather
+    than simulated wrong.
+    """
+    import mujoco
+
+    from .robots.loader import mujoco_model
+
+    robot = scenario.robot_info()
+    unc = scenario.uncertainty
+    m = mujoco_model(robot, timestep=dt_engine, integrator="RK4")
+    if unc.plant_is_nominal:
+        return m
+    tp = true_plant(robot, unc)
+    bodies = [int(m.jnt_bodyid[j]) for j in range(m.njnt)]
+    eye = np.eye(3)
+    for i, b in enumerate(bodies):
+        for other in range(1, m.nbody):
+            if other != b and int(m.body_weldid[other]) == b:
+                m.body_mass[other] = 0.0
+                m.body_inertia[other] = 0.0
+        mass = float(tp.mass[i])
+        c = tp.lever[i] / mass
+        i_c = tp.inertia[i] - mass * ((c @ c) * eye - np.outer(c, c))
+        w, V = np.linalg.eigh(0.5 * (i_c + i_c.T))
+        if np.linalg.det(V) < 0:
+            V[:, 0] = -V[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(V).reshape(-1))
+        m.body_mass[b] = mass
+        m.body_ipos[b] = c
+        m.body_iquat[b] = quat
+        m.body_inertia[b] = w
+        if hasattr(m, "body_sameframe"):  # MuJoCo skips ipos/iquat when marked "same frame"
+            m.body_sameframe[b] = 0
+    m.dof_armature[:] = tp.armature
+    _check_mujoco_against_tree(m, tp, robot.source)
+    return m
+
+
+def _check_mujoco_against_tree(m, tree, source) -> None:
+    import mujoco
+
+    d = mujoco.MjData(m)
+    rb, work = tree.arrays(), _rbd.make_work(tree)
+    rng = np.random.default_rng(0)
+    n = tree.n_dof
+    out = np.empty(n)
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_forward(m, d)
+        _rbd.aba_into(rb, q, qd, tau, out, work)
+        err = np.abs(out - d.qacc).max() / max(1.0, np.abs(out).max())
+        if not err < 1e-8:
+            raise ValueError(
+                f"plant = 'mujoco': the [uncertainty] plant changes of {source!r} cannot be "
+                f"written into its MuJoCo model (forward dynamics differ by {err:.3g} relative); "
+                "use the closed-form plant"
+            )
+
+
+def _run_mujoco_tree(li: LoopInputs, scenario):
+    """The MuJoCo plant of any robot: as :meth:`MujocoPlant.step` does for the FARA AT2, before
+    each engine step ``qfrc_applied = tau_applied - tau_d(t) - tau_F(qd)``."""
+    import mujoco
+
+    from .plant import disturbance, friction
+
+    m = mujoco_robot_model(scenario, li.K / li.substeps)
+    d = mujoco.MjData(m)
+    d.qpos[:] = li.q0
+    d.qvel[:] = li.qd0
+    mujoco.mj_forward(m, d)
+    out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
+    out = (out_q, out_qd, out_tc, out_ta, out_int)
+    n_steps, n = li.q_ref.shape
+    state = li.state.copy()
+    q, qd = li.q0.copy(), li.qd0.copy()
+    tau_cmd, tau_app = np.empty(n), np.empty(n)
+    M0, h0 = np.zeros((n, n)), np.zeros(n)
+    io = np.zeros((li.n_int, n))
+    sample = control_sample_into_for(li.kernel, li.robot_kind)
+    h = li.K / li.substeps
+    qfrc = d.qfrc_applied
+    dj = li.d_joint.astype(np.int64)
+    for k in range(n_steps):
+        t = k * li.K
+        st = _state_status(q, qd, li.max_q, li.max_qd)
+        if st != 0:
+            return st, k, out
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
+                    tau_app, io)  # fmt: skip
+        if not ok:
+            return 3, k, out
+        out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
+        if k == n_steps - 1:
+            break
+        for j in range(li.substeps):
+            tau_F = friction(d.qvel, li.viscous, li.coulomb)
+            tau_d = disturbance(t + j * h, n, dj, li.d_amp, li.d_omega, li.d_phase)
+            np.subtract(tau_app, tau_d, out=qfrc)
+            qfrc -= tau_F
+            mujoco.mj_step(m, d)
+        q, qd = d.qpos.copy(), d.qvel.copy()
+    return 0, n_steps, out
+
+
 def simulate(scenario="paper", controller="proposed", plant: str = "closed-form",
-             substeps: int | None = None) -> Result:  # fmt: skip
+             substeps: int | None = None, *, robot: str | None = None) -> Result:  # fmt: skip
     """Run one closed-loop simulation and return a :class:`~tdsmc.result.Result`.
 
     ``scenario``: a :class:`~tdsmc.scenario.Scenario`, ``"paper"`` or a path to a TOML file.
-    ``controller``: a name (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``) or a
-    parameter object. ``plant``: ``"closed-form"`` (compiled RK4) or ``"mujoco"``.
-    ``substeps`` overrides the scenario's RK4 substeps per sample (an integer in 1..1000, like
-    ``[time] substeps``). For many runs at once, see :func:`simulate_many`.
+    ``robot``: instead of a scenario, a bundled robot name (``"panda"``, ``"ur5"``,
+    ``"fara_at2"``) or a URDF / MJCF path: that robot's default scenario
+    (:meth:`~tdsmc.scenario.Scenario.for_robot`). ``controller``: a registered name
+    (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``, ``pdg``; with the robot's default
+    gains, :func:`tdsmc.gains.default_controller`) or a parameter object (a proposed
+    controller's ``J_bar`` must meet the TDE condition, :func:`tdsmc.gains.check_j_bar`).
+    ``plant``: ``"closed-form"`` (compiled RK4; the FARA AT2's closed form or any arm's
+    compiled rigid-body tree) or ``"mujoco"``. ``substeps`` overrides the scenario's RK4
+    substeps per sample (an integer in 1..1000, like ``[time] substeps``). For many runs at
+    once, see :func:`simulate_many`.
 
     Everything is checked first by :func:`tdsmc.scenario.preflight` (the same checks as
     ``tdsmc check``): any problem raises one :class:`~tdsmc.scenario.ScenarioError` listing
     them all, before any work.
     """
+    if robot is not None:
+        scenario = _robot_scenario(scenario, robot)
     job, ref = _resolve_job(scenario, controller, plant, substeps)
     return _run_job(job, ref)
 
@@ -355,7 +581,44 @@ def _resolve_job(scenario, controller, plant, substeps):
 
     # one plant per job: a sequence here is reported as a wrong value, not taken as several
     pf = preflight(scenario, controller, plant if isinstance(plant, str) else [plant], substeps)
-    return (pf.scenario, pf.controller, plant, pf.substeps), pf.reference
+    ctrl = controller_for(pf.scenario, controller if isinstance(controller, str) else pf.controller)
+    return (pf.scenario, ctrl, plant, pf.substeps), pf.reference
+
+
+def _robot_scenario(scenario, robot):
+    from .scenario import Scenario
+
+    if not (isinstance(scenario, str) and scenario == "paper"):
+        raise ValueError("robot: give either a scenario or a robot (its default scenario), not both")
+    return Scenario.for_robot(robot)
+
+
+def controller_for(scenario, controller) -> ControllerParams:
+    """The controller a run of ``scenario`` uses: a name gets the robot's default gains
+    (:func:`tdsmc.gains.default_controller`; the paper's on the paper's robot); a parameter
+    object is used as given, after checking a proposed controller's ``J_bar`` against the TDE
+    condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`)."""
+    from . import gains
+
+    if isinstance(controller, ControllerParams):
+        if isinstance(controller, ProposedParams):
+            _checked_j_bar(scenario, tuple(controller.J_bar))
+        return controller
+    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+        return resolve(controller)
+    return _default_controller_cached(scenario, controller, gains.default_controller)
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_j_bar(scenario, J_bar):
+    from . import gains
+
+    return gains.check_j_bar(scenario, J_bar)
+
+
+@functools.lru_cache(maxsize=64)
+def _default_controller_cached(scenario, name, make):
+    return make(name, scenario)
 
 
 def _run_job(job, ref, scenario_toml=None, dist=None) -> Result:
@@ -365,7 +628,10 @@ def _run_job(job, ref, scenario_toml=None, dist=None) -> Result:
     if plant == "closed-form":
         code, n_valid, out = _run_closed_form(li, dist)
     else:
-        code, n_valid, out = _run_mujoco(li, scenario.robot_model().params)
+        if li.robot_kind == "fara_at2":
+            code, n_valid, out = _run_mujoco(li, scenario.robot_model().params)
+        else:
+            code, n_valid, out = _run_mujoco_tree(li, scenario)
     wall = time.perf_counter() - t0
     return _make_result(scenario, ctrl, plant, li, ref, code, n_valid, out, wall, scenario_toml)
 

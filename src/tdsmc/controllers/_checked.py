@@ -10,8 +10,9 @@ copy of the state (the caller's state is never written), the commanded torque an
 are checked finite, and the torque is saturated (eq. 33) when the applied torque is asked for.
 
 ``p`` is the law's packed parameter vector followed by ``tau_max`` (n entries) and five numbers:
-n_dof, the state's length, the kernel id, the number of internal signals and 1.0 to return the
-applied torque (0.0 for the commanded one). ``tau`` (n) and ``new_state`` receive the
+n_dof, the state's length, 0.0 (unused; the law is bound into the compiled function per
+controller kernel, :func:`checked_step_for`), the number of internal signals and 1.0 to return
+the applied torque (0.0 for the commanded one). ``tau`` (n) and ``new_state`` receive the
 results; returned is 0 (ok), 1 (an input of the wrong length or not finite: nothing was
 computed) or 2 (the law's output is not finite).
 """
@@ -24,17 +25,11 @@ import numba
 import numpy as np
 from numba import types
 
-from .ctc import ctc_kernel
-from .gntsmc import gntsmc_kernel
-from .nftsmc import nftsmc_kernel
-from .ntsmc import ntsmc_kernel
-from .proposed import proposed_kernel
+from .._specialise import source_tag, specialise
 
 #: number of trailing entries of ``p`` after ``tau_max``
 N_META = 5
 OK, BAD_INPUT, BAD_OUTPUT = 0, 1, 2
-#: the kernels this module dispatches to, by ``kernel_id``
-KERNELS = {0: ctc_kernel, 1: proposed_kernel, 2: ntsmc_kernel, 3: nftsmc_kernel, 4: gntsmc_kernel}
 
 _vec_in = types.Array(types.float64, 1, "C", readonly=True)
 _mat_in = types.Array(types.float64, 2, "C", readonly=True)
@@ -53,13 +48,12 @@ def _all_finite(x):
     return True
 
 
-@numba.njit(_SIGNATURE, cache=True, nogil=True, error_model="numpy")
-def checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_state):
-    """One checked sample; see the module docstring for ``p`` and the return value."""
+def _checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_state):
+    """One checked sample; see the module docstring for ``p`` and the return value. The law is
+    ``KERNEL``, bound per controller by :func:`checked_step_for`."""
     m = p.shape[0]
     n = int(p[m - 5])
     n_state = int(p[m - 4])
-    kid = int(p[m - 3])
     n_int = int(p[m - 2])
     applied = p[m - 1] > 0.5
     o_tau_max = m - N_META - n
@@ -97,18 +91,7 @@ def checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_st
     for i in range(n_state):
         new_state[i] = state[i]
     io = np.empty((n_int, n))
-    if kid == 1:
-        proposed_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 2:
-        ntsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 3:
-        nftsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 4:
-        gntsmc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    elif kid == 0:
-        ctc_kernel(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
-    else:
-        return BAD_INPUT
+    KERNEL(p, new_state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)  # noqa: F821
     if not (_all_finite(tau) and _all_finite(new_state)):
         return BAD_OUTPUT
     # --- tau_SAT, eq. (33)
@@ -117,3 +100,17 @@ def checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_st
             lim = p[o_tau_max + i]
             tau[i] = min(max(tau[i], -lim), lim)
     return OK
+
+
+_CHECKED: dict = {}
+
+
+def checked_step_for(kernel):
+    """:func:`_checked_step` compiled for one controller kernel (eagerly, for the exact
+    signature; cached on disk and kept for the process)."""
+    fn = _CHECKED.get(kernel)
+    if fn is None:
+        compile_with = numba.njit(_SIGNATURE, cache=True, nogil=True, error_model="numpy")
+        fn = specialise(_checked_step, source_tag(kernel), compile_with, KERNEL=kernel)
+        _CHECKED[kernel] = fn
+    return fn

@@ -177,10 +177,11 @@ class ControllerParams(BaseModel):
 
     #: name used by the CLI and :func:`tdsmc.simulate`
     name: ClassVar[str] = ""
-    #: the kernel's index in the simulator's dispatch
-    kernel_id: ClassVar[int] = -1
     #: True when the law uses the nominal model (J0, V0, G0)
     uses_model: ClassVar[bool] = False
+    #: which nominal terms the simulator passes when ``uses_model``: ``"full"`` (``M0 = J0``,
+    #: ``h0 = V0 qd + G0``) or ``"gravity"`` (``M0 = 0``, ``h0 = G0``)
+    model_terms: ClassVar[str] = "full"
     #: names of the per-joint internal signals the kernel writes, in order
     internals: ClassVar[tuple[str, ...]] = ()
 
@@ -342,12 +343,12 @@ class ControllerParams(BaseModel):
         if problems:
             raise ControllerError("\n".join(problems))
         n_state = self.state_size(n)
-        from ._checked import KERNELS, N_META, checked_step
+        from ._checked import N_META, checked_step_for
 
         kernel = type(self).kernel
         n_int = max(len(self.internals), 1)
         applied = returns == "applied"
-        meta = [n, n_state, self.kernel_id, n_int, 1.0 if applied else 0.0]
+        meta = [n, n_state, 0.0, n_int, 1.0 if applied else 0.0]
         p_full = np.concatenate([p, tau_max_vec, np.asarray(meta, dtype=np.float64)])
         assert len(meta) == N_META
         p_full.flags.writeable = False
@@ -356,10 +357,10 @@ class ControllerParams(BaseModel):
         zeros_M.flags.writeable = zeros_h.flags.writeable = False
         needs = bool(self.uses_model)
         inputs = _StepInputs(self.name, n, n_state, needs)
-        if KERNELS.get(self.kernel_id) is not kernel:  # a law of the user's own: checked in Python
+        try:  # the checks and the law in one compiled call, bound to this law's kernel
+            checked = checked_step_for(kernel)
+        except Exception:  # noqa: BLE001 - a law numba cannot compile: checked in Python
             checked = _python_checked(kernel, p_full, n, n_state, n_int, tau_max_vec, applied)
-        else:
-            checked = checked_step
         convert = inputs.convert
         empty = np.empty
         output_error = inputs.output_error
