@@ -198,7 +198,7 @@ def render_speed(b: dict) -> str:
         out.append(
             "| one controller step from plain Python (`bench_step.py`) | "
             f"{_range([m['make_step'] for m in med.values()])} us median (`make_step`), "
-            f"{_range([m['params_step'] for m in med.values()])} us (`params.step`) | <= 5 us |"
+            f"{_range([m['params_step'] for m in med.values()])} us (`params.step`) | <= 3 us (checked) |"
         )
     if "bench_reproduce" in b:
         f = b["bench_reproduce"]["figures"]
