@@ -22,6 +22,7 @@ import weakref
 from typing import Annotated, ClassVar
 
 import numpy as np
+from numba.core import config as numba_config
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 from pydantic_core import PydanticCustomError
 
@@ -365,7 +366,9 @@ class ControllerParams(BaseModel):
         empty = np.empty
         output_error = inputs.output_error
 
-        converting = False  # set once a call needed conversions (lists, ints): skip the try
+        # set once a call needed conversions (lists, ints): skip the try. Without the compiler
+        # (NUMBA_DISABLE_JIT=1) nothing refuses a list or a wrong dtype, so always convert first.
+        converting = bool(numba_config.DISABLE_JIT)
 
         def step(state, t, q, qd, ref, M0=None, h0=None):
             nonlocal converting
