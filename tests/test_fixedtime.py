@@ -658,3 +658,18 @@ def test_mt1_settling_time_with_exponents_a_quarter_apart(y0):
     d == 0): still the closed form."""
     sys = MT1(2.0, 3.0, 1.125, 0.875)
     assert sys.settling_time(y0) == pytest.approx(mt1_closed_form(2.0, 3.0, 1.125, 0.875, y0), rel=1e-8)
+
+
+@NO_QUAD_WARNINGS
+@pytest.mark.parametrize("y0", [0.2, 0.8, 1.0])
+def test_mt2_inner_settling_time_with_exponents_a_quarter_apart(y0):
+    """Inside |y| < 1, MT2 with q1 = 2, q2 = 0.75 has exponents 1/q1 = 0.5 and q2 = 0.75, exactly
+    0.25 apart, so the log-space rate's second term sits on the edge of its d == 0 special case
+    (a mutation-testing survivor). Checked against the integral done here independently: with
+    y = u^2, T = int_0^sqrt(y0) 2 du / (d1 + d2 sqrt(u)), a smooth integrand."""
+    from scipy.integrate import quad
+
+    d1, d2 = 1.5, 2.5
+    sys = MT2(d1, d2, 2.0, 0.75)
+    expected = quad(lambda u: 2.0 / (d1 + d2 * math.sqrt(u)), 0.0, math.sqrt(y0), epsabs=0, epsrel=1e-13)[0]
+    assert sys.settling_time(y0) == pytest.approx(expected, rel=1e-9)

@@ -152,7 +152,13 @@ class ProposedParams(ControllerParams):
             1.0 if self.tde_torque == "applied" else 0.0,
             1.0 if self.psi_form == "exact" else 0.0,
         ]  # fmt: skip
-        return np.concatenate(vecs + [np.asarray(scalars, dtype=np.float64)])
+        packed = np.concatenate(vecs + [np.asarray(scalars, dtype=np.float64)])
+        if packed.shape[0] != N_VEC * n_dof + N_SCALAR:  # the kernel reads this layout blindly
+            raise RuntimeError(  # pragma: no cover - a layout bug, not a user error
+                f"ProposedParams.pack: {packed.shape[0]} values; the layout has "
+                f"{N_VEC} x {n_dof} + {N_SCALAR}"
+            )
+        return packed
 
     def state_size(self, n_dof):
         return 6 * n_dof + 1
