@@ -626,3 +626,26 @@ def test_state_sizes_are_the_documented_layouts():
     assert resolve("gntsmc").init(1).shape == (4,)
     for name in ("ntsmc", "nftsmc", "ctc"):
         assert resolve(name).init(3).shape == (1,)
+
+
+def test_ctc_defaults_are_critically_damped_at_20_rad_s():
+    """CTCParams' documented default: the error dynamics e'' + Kd e' + Kp e = 0 critically damped
+    with natural frequency 20 rad/s (Kp = w^2, Kd = 2 w). A mutation-testing survivor."""
+    p = resolve("ctc")
+    w = 20.0
+    assert p.Kp == w * w and p.Kd == 2.0 * w
+
+
+@pytest.mark.parametrize("name", ["ctc", "ntsmc", "nftsmc"])
+def test_sample_counter_counts_samples(name):
+    """The stateless laws keep one number of state, the sample count k (a mutation-testing
+    survivor: nothing read it)."""
+    ctrl = resolve(name)
+    step = ctrl.make_step(3, sample_time=1e-3)
+    state = ctrl.init(3)
+    q = np.array([0.1, 0.2, -0.1])
+    ref = (np.zeros(3), np.zeros(3), np.zeros(3))
+    kw = {"M0": np.eye(3), "h0": np.zeros(3)} if ctrl.uses_model else {}
+    for k in range(1, 6):
+        _, state = step(state, (k - 1) * 1e-3, q, np.zeros(3), ref, **kw)
+        assert state[-1] == k
