@@ -18,7 +18,6 @@ tests/test_robots.py.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -29,26 +28,14 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from tdsmc.robots import load_robot, rbd  # noqa: E402
-from tdsmc.robots.loader import mujoco_model  # noqa: E402
+from tdsmc.robots.loader import mujoco_model, sample_states  # noqa: E402
 
 
 def rel(x, y):
     return float(np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300))
 
 
-def states(robot, n, seed):
-    rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -math.pi)
-    hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, math.pi)
-    vmax = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, 3.0)
-    emax = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, 10.0)
-    for _ in range(n):
-        yield (
-            rng.uniform(lo, hi),
-            rng.uniform(-vmax, vmax),
-            rng.uniform(-5.0, 5.0, robot.n_dof),
-            rng.uniform(-emax, emax),
-        )
+states = sample_states
 
 
 def validate(name: str, n_states: int) -> dict[str, float]:

@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 from tdsmc.robots import load_robot, rbd
-from tdsmc.robots.loader import DATA_DIR
+from tdsmc.robots.loader import DATA_DIR, sample_states
 
 N_STATES = 1000
 RTOL = 1e-10
@@ -29,20 +29,7 @@ def rel(x, y):
     return float(np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300))
 
 
-def random_states(robot, n, seed):
-    """``(q, qd, qdd, tau)`` inside position / velocity / effort limits (seeded)."""
-    rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -math.pi)
-    hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, math.pi)
-    vmax = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, 3.0)
-    emax = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, 10.0)
-    for _ in range(n):
-        yield (
-            rng.uniform(lo, hi),
-            rng.uniform(-vmax, vmax),
-            rng.uniform(-5.0, 5.0, robot.n_dof),
-            rng.uniform(-emax, emax),
-        )
+random_states = sample_states
 
 
 def compiled(model):

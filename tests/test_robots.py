@@ -11,8 +11,6 @@
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -21,7 +19,7 @@ import pytest
 import tdsmc
 from tdsmc.robots import export, loader, rbd
 from tdsmc.robots.base import Arm
-from tdsmc.robots.loader import BUNDLED, RobotError, load_robot, mujoco_model
+from tdsmc.robots.loader import BUNDLED, RobotError, load_robot, mujoco_model, sample_states
 
 ERD = loader.example_robot_data_dir()
 needs_erd = pytest.mark.skipif(
@@ -34,13 +32,9 @@ def rel(x, y):
 
 
 def states(robot, n, seed):
-    rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -math.pi)
-    hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, math.pi)
-    vmax = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, 3.0)
-    emax = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, 10.0)
-    for _ in range(n):
-        yield rng.uniform(lo, hi), rng.uniform(-vmax, vmax), rng.uniform(-emax, emax)
+    """``(q, qd, tau)`` inside the limits (seeded)."""
+    for q, qd, _, tau in sample_states(robot, n, seed):
+        yield q, qd, tau
 
 
 # ----------------------------------------------------------------------------- the bundled robots

@@ -112,6 +112,18 @@ _INT64_MAX = 2**63 - 1  # TOML integers are 64-bit
 # ------------------------------------------------------------------------------ field helpers
 
 
+#: the (section, field) pairs that hold one value per joint: their length must be the robot's n_dof
+PER_JOINT_FIELDS = (
+    ("friction", "viscous"),
+    ("friction", "coulomb"),
+    ("limits", "tau_max"),
+    ("initial", "q_offset_rad"),
+    ("initial", "qd_rad_s"),
+    ("uncertainty", "damping"),
+    ("uncertainty", "armature"),
+)
+
+
 class _Expect:
     """Annotation metadata: what a field expects, in words, for error messages."""
 
@@ -558,15 +570,7 @@ class Scenario(_Model):
                 return [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
         if not closed_form:  # the closed form's per-joint fields: _cross_problems
             n = robot.n_dof
-            for sec, key in (
-                ("friction", "viscous"),
-                ("friction", "coulomb"),
-                ("limits", "tau_max"),
-                ("initial", "q_offset_rad"),
-                ("initial", "qd_rad_s"),
-                ("uncertainty", "damping"),
-                ("uncertainty", "armature"),
-            ):
+            for sec, key in PER_JOINT_FIELDS:
                 v = getattr(getattr(self, sec), key)
                 if len(v) != n:
                     problems.append(
@@ -855,15 +859,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     if get(("robot", "locked_joints")):  # any other robot: Scenario._robot_problems
         n = None
     if n is not None:
-        for sec, key in (
-            ("friction", "viscous"),
-            ("friction", "coulomb"),
-            ("limits", "tau_max"),
-            ("initial", "q_offset_rad"),
-            ("initial", "qd_rad_s"),
-            ("uncertainty", "damping"),
-            ("uncertainty", "armature"),
-        ):
+        for sec, key in PER_JOINT_FIELDS:
             v = get((sec, key))
             if not isinstance(v, _Bad) and len(v) != n:
                 problems.append(

@@ -928,3 +928,21 @@ def mujoco_model(robot: Robot, timestep: float = 0.0005, integrator: str = "RK4"
     m.jnt_stiffness[:] = 0.0
     m.dof_armature[:] = robot.rbd.armature
     return m
+
+
+def sample_states(robot, n: int, seed: int):
+    """``n`` seeded ``(q, qd, qdd, tau)`` inside the robot's position, velocity and effort limits
+    (where a limit is infinite: +-pi rad, +-3 rad/s, +-10 N·m; qdd in +-5 rad/s^2), for checking
+    dynamics against a reference (tests, ``scripts/validate_dynamics.py``)."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -math.pi)
+    hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, math.pi)
+    vmax = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, 3.0)
+    emax = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, 10.0)
+    for _ in range(n):
+        yield (
+            rng.uniform(lo, hi),
+            rng.uniform(-vmax, vmax),
+            rng.uniform(-5.0, 5.0, robot.n_dof),
+            rng.uniform(-emax, emax),
+        )
