@@ -643,14 +643,7 @@ class Scenario(_Model):
     ) -> Scenario:
         """Parse and validate TOML text; a relative ``robot.urdf`` / ``robot.mjcf`` path is
         taken relative to ``base_dir`` (the scenario file's folder) when it is given."""
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
-        except RecursionError:
-            raise ScenarioError(
-                ["invalid TOML: arrays or inline tables nested too deeply to parse"], source=source
-            ) from None
+        data = _parse_toml(text, source)
         _resolve_robot_paths(data, base_dir)
         return cls.from_dict(data, source=source)
 
@@ -1293,14 +1286,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(
             [f"invalid TOML: not UTF-8 (byte offset {exc.start})"], source=source
         ) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
-    except RecursionError:
-        raise ScenarioError(
-            ["invalid TOML: arrays or inline tables nested too deeply to parse"], source=source
-        ) from None
+    data = _parse_toml(text, source)
     if not data:
         raise ScenarioError(
             [
@@ -1315,6 +1301,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         # a partial file is not the paper: it is named after the file (ts.toml -> "ts")
         data["name"] = path.stem if path.stem and path.stem != "paper" else "paper+overrides"
     return Scenario.from_dict(data, source=source)
+
+
+def _parse_toml(text: str, source: str | None) -> dict[str, Any]:
+    """``tomllib.loads`` with its failures (syntax, nesting too deep for the parser) as one
+    :class:`ScenarioError`."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"invalid TOML: {exc}"], source=source) from None
+    except RecursionError:
+        raise ScenarioError(
+            ["invalid TOML: arrays or inline tables nested too deeply to parse"], source=source
+        ) from None
 
 
 def _os_reason(exc: BaseException) -> str:
