@@ -350,3 +350,23 @@ def test_an_mjcf_robot_runs_through_the_cli_on_both_plants(tmp_path, plant_name)
     assert m["status"] == "ok" and m["plant"] == plant_name and max(m["rmse"]) < 1e-5
     sc = Scenario.from_toml((out / "scenario.toml").read_text())
     assert sc.robot.mjcf == str(path.resolve()) and sc.joint_reference is not None
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "fara_at2"])
+def test_run_memory_counts_the_arrays_a_run_allocates(name):
+    """``run_memory``'s reference and disturbance-table parts equal the bytes of the arrays
+    themselves, for any number of joints (not 3-wide arrays)."""
+    from tdsmc.reference import make_reference
+    from tdsmc.scenario import run_memory
+
+    sc = Scenario.for_robot(name, time__duration_s=0.2, metrics__rmse_window_s=[0.1, 0.2],
+                            time__substeps=2)  # fmt: skip
+    ref = make_reference(sc)
+    table = plant.disturbance_table(sc.time.sample_time_s, sc.n_steps, 2,
+                                    *sc.disturbance_arrays(), sc.n_dof)  # fmt: skip
+    mem = run_memory(sc)
+    assert mem["reference"] == sum(getattr(ref, f).nbytes
+                                   for f in ("t", "x", "xd", "xdd", "q", "qd", "qdd"))  # fmt: skip
+    assert mem["disturbance_table"] == table.nbytes
+    assert run_memory(sc, "mujoco")["disturbance_table"] == 0
+    assert mem["outputs"] >= 4 * sc.n_steps * sc.n_dof * 8

@@ -232,8 +232,23 @@ def test_locked_joints_give_the_submatrices():
 def test_locked_joint_names_by_list_default_value_clipped():
     robot = load_robot("panda", locked_joints=["panda_joint4"])
     # joint 4's range is [-3.0718, -0.0698]: 0 is clipped to the upper limit
-    assert robot.locked_joints == {"panda_joint4": -0.0698}
-    assert robot.n_dof == 8  # the fingers are free when the user gives their own locks
+    assert robot.locked_joints["panda_joint4"] == -0.0698
+    assert robot.n_dof == 6
+
+
+def test_a_bundled_robots_default_locks_stay_with_the_users_own():
+    """Giving locked joints for the Panda adds to its finger locks (they stay locked, closed);
+    a value given for a finger replaces its default; ``default_locks=False`` frees them."""
+    fingers = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    robot = load_robot("panda", locked_joints=["panda_joint7"])
+    assert robot.locked_joints == {**fingers, "panda_joint7": 0.0}
+    assert robot.n_dof == 6 and "panda_finger_joint1" not in robot.joint_names
+    opened = load_robot("panda", locked_joints={"panda_finger_joint1": 0.03})
+    assert opened.locked_joints == {"panda_finger_joint2": 0.0, "panda_finger_joint1": 0.03}
+    assert opened.n_dof == 7
+    free = load_robot("panda", locked_joints=["panda_joint7"], default_locks=False)
+    assert free.locked_joints == {"panda_joint7": 0.0} and free.n_dof == 8
+    assert load_robot("panda", default_locks=False).n_dof == 9
 
 
 def test_bad_locked_joints():

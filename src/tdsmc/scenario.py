@@ -278,7 +278,8 @@ class RobotSection(_Model):
 
     ``model`` names a bundled robot (``fara_at2``, ``panda``, ``ur5``); ``urdf`` / ``mjcf`` is a
     path to a file (relative paths in a scenario file are relative to that file).
-    ``locked_joints`` removes joints from the model, each locked at 0 (clipped into its limits).
+    ``locked_joints`` removes joints from the model, each locked at 0 (clipped into its limits),
+    in addition to a bundled robot's own locks (the Panda's fingers).
     """
 
     model: Annotated[str | None, _Expect("a bundled robot name")] = "fara_at2"
@@ -1432,19 +1433,23 @@ def _fmt_bytes(n: float) -> str:
 def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | None = None,
                n_internals: int | None = None) -> dict[str, int]:  # fmt: skip
     """Estimated bytes one run allocates, by part: ``outputs`` (q, qd, tau_cmd, tau_applied and
-    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t and six
-    ``(n_steps, 3)`` arrays) and ``disturbance_table`` (closed-form plant only: 9 float64 per
-    RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
-    any shipped controller records, so that the estimate does not depend on the controller."""
+    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t, the tool
+    point's x, xd, xdd, ``(n_steps, 3)`` each for a Cartesian path and empty for a joint task,
+    and q, qd, qdd, ``(n_steps, n_dof)`` each) and ``disturbance_table`` (closed-form plant only:
+    ``3 n_dof`` float64 per RK4 substep, :func:`tdsmc.plant.disturbance_table`).
+    ``n_internals`` defaults to the most any shipped controller records, so that the estimate
+    does not depend on the controller."""
 
     n, n_steps = scenario.n_dof, scenario.n_steps
+    x_width = 3 if scenario.reference is not None else 0  # a Cartesian path's tool point
     sub = scenario.time.substeps if substeps is None else int(substeps)
     if n_internals is None:
         n_internals = _max_internals()
     parts = {
         "outputs": 8 * n_steps * n * (4 + max(n_internals, 1)),
-        "reference": 8 * n_steps * (1 + 6 * 3),
-        "disturbance_table": 8 * 9 * max(n_steps - 1, 0) * sub if plant == "closed-form" else 0,
+        "reference": 8 * n_steps * (1 + 3 * x_width + 3 * n),
+        "disturbance_table": (8 * 3 * n * max(n_steps - 1, 0) * sub
+                              if plant == "closed-form" else 0),  # fmt: skip
     }
     return parts
 

@@ -650,6 +650,22 @@ def _resolve_locked(pin_full, locked_joints, source: str) -> dict[str, float]:
     return out
 
 
+def _with_default_locks(locked_joints, defaults: tuple[str, ...]):
+    """The user's ``locked_joints`` plus a bundled robot's default locks (names; a user value
+    for one of them wins). Anything but a list or a mapping is passed on for
+    :func:`_resolve_locked` to report."""
+    if not defaults:
+        return locked_joints
+    if isinstance(locked_joints, str):
+        locked_joints = (locked_joints,)
+    if isinstance(locked_joints, Mapping):
+        return {**{n: None for n in defaults if n not in locked_joints}, **locked_joints}
+    if isinstance(locked_joints, Sequence | set | frozenset):
+        given = list(locked_joints)
+        return tuple(n for n in defaults if n not in given) + tuple(given)
+    return locked_joints
+
+
 def _pin_config(pin_full, locked: Mapping[str, float]) -> np.ndarray:
     import pinocchio as pin
 
@@ -793,12 +809,14 @@ def load_robot(
     *,
     ee_frame: str | None = None,
     name: str | None = None,
+    default_locks: bool = True,
 ) -> Robot:
     """A :class:`Robot` by bundled name (:data:`BUNDLED`) or from a URDF / MJCF file.
 
     ``locked_joints``: joint names to remove (each locked at 0, clipped into its limits), or a
-    mapping name -> locked value; a bundled robot's own locks (the Panda's fingers) are used
-    when this is empty. ``ee_frame``: the frame of :meth:`Robot.fk` / :meth:`Robot.jacobian`
+    mapping name -> locked value. A bundled robot's own locks (the Panda's fingers, closed)
+    always apply in addition, unless ``default_locks=False`` unlocks them explicitly; a value
+    given in ``locked_joints`` for one of them replaces its default. ``ee_frame``: the frame of :meth:`Robot.fk` / :meth:`Robot.jacobian`
     (default: the bundled robot's tool frame, else the last frame of the file). Raises
     :class:`RobotError` (a ValueError) naming every problem.
     """
@@ -839,7 +857,7 @@ def load_robot(
     entry = BUNDLED[key]
     if entry.file is None:
         return _load_fara(locked_joints, ee_frame)
-    locks = locked_joints if locked_joints else entry.locked_joints
+    locks = _with_default_locks(locked_joints, entry.locked_joints if default_locks else ())
     return _load_urdf(DATA_DIR / entry.file, name or key, locks, ee_frame or entry.ee_frame, key)
 
 
