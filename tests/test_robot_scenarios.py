@@ -370,3 +370,58 @@ def test_run_memory_counts_the_arrays_a_run_allocates(name):
     assert mem["disturbance_table"] == table.nbytes
     assert run_memory(sc, "mujoco")["disturbance_table"] == 0
     assert mem["outputs"] >= 4 * sc.n_steps * sc.n_dof * 8
+
+
+# ------------------------------------------- every controller on the Panda and the UR5, both plants
+
+#: initial offset of the default task (the paper's, repeated): its largest entry (rad)
+_OFFSET = 0.15
+#: the convergence threshold of the metrics and docs/robots.md (rad)
+_CONVERGED = 1e-3
+#: known failures, kept visible (strict: the day one passes, the test says so)
+_KNOWN = {
+    ("ur5", "ntsmc"): "the elbow's error grows to 0.41 rad between 2 and 4.5 s: its perturbation "
+    "acceleration (the default disturbance through the shoulder-elbow coupling, friction, the "
+    "15 % model error; up to 12.5 rad/s^2) exceeds the paper's switching gain through J0, "
+    "0.85 x 14 = 11.9 rad/s^2 (gone without the disturbance or with the exact nominal model)",
+    ("ur5", "nftsmc"): "the same elbow excursion as ntsmc (0.19 rad)",
+}
+
+
+def _params_with_known_failures():
+    out = []
+    for robot in ("panda", "ur5"):
+        for name in ("proposed", "ntsmc", "nftsmc", "gntsmc", "ctc", "pdg"):
+            reason = _KNOWN.get((robot, name))
+            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            out.append(pytest.param(robot, name, marks=marks, id=f"{robot}-{name}"))
+    return out
+
+
+@pytest.mark.parametrize(("robot", "name"), _params_with_known_failures())
+def test_every_controller_tracks_on_the_panda_and_the_ur5_on_both_plants(robot, name):
+    """Every controller on the robot's default task (4 s), on the compiled plant and MuJoCo:
+    status ok, finite, and after the transient (t >= 2 s, past the proposed law's fixed-time
+    bound and GNTSMC's t_bar + Xi = 0.55 s) every joint's error below the 0.15 rad the run
+    starts with (the controller removes the error, and does not trade it for a limit cycle or a
+    drift of that size). The two laws with a finite-time guarantee against the bounded TDE /
+    model error (proposed, GNTSMC) must also be inside the convergence threshold, 1e-3 rad."""
+    sc = Scenario.for_robot(robot, time__duration_s=4.0, metrics__rmse_window_s=[2.0, 4.0])
+    ctrl = sim.controller_for(sc, name)
+    bound = _CONVERGED if name in ("proposed", "gntsmc") else _OFFSET
+    for plant_name in ("closed-form", "mujoco"):
+        r = sim.simulate(sc, ctrl, plant=plant_name)
+        assert r.ok, (plant_name, r.status, r.t_stop, r.message)
+        assert np.isfinite(r.q).all() and np.isfinite(r.tau_applied).all()
+        err = np.abs(r.q - r.q_ref)[r.t >= 2.0].max()
+        assert err < bound, (plant_name, err)
+
+
+def test_gntsmc_on_the_panda_through_the_cli(tmp_path):
+    """The run that used to diverge at 0.22 s (exit 1) on the Panda's former mid-range task."""
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["simulate", "--robot", "panda", "--controller", "gntsmc",
+                            "--duration", "3", "--out", str(out), "-q"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "metrics.json").read_text())["status"] == "ok"
+    assert (out / "overview.png").is_file()

@@ -367,20 +367,25 @@ def _finite_range(robot):
     return lo, hi
 
 
-def default_joint_task(robot) -> dict:
+def default_joint_task(robot, home=None) -> dict:
     """The default task of ``robot`` (a :class:`~tdsmc.robots.loader.Robot`): joint ``i`` follows
-    ``center_i + amplitude_i sin(omega_i t)`` with ``center_i`` the middle of its range (an
-    unbounded joint: 0), ``omega_i = 0.6 + 0.2 i`` rad/s and ``amplitude_i`` the smallest of
-    a quarter of half its range, 0.5 rad and half its velocity limit over ``omega_i``."""
+    ``center_i + amplitude_i sin(omega_i t)`` with ``center_i`` the joint's value in ``home``
+    (joint name -> rad: a bundled robot's documented home posture, ``BundledRobot.home``), else
+    the middle of its range (an unbounded joint: 0), ``omega_i = 0.6 + 0.2 i`` rad/s and
+    ``amplitude_i`` the smallest of a quarter of half its range, 0.5 rad, half its velocity
+    limit over ``omega_i`` and the distance from ``center_i`` to its nearer limit."""
     lo, hi = _finite_range(robot)
     vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
     n = robot.n_dof
     omega = np.array([round(_task_omega(i), 6) for i in range(n)])
+    home = dict(home or ())
+    center = np.array([home.get(j, 0.5 * (lo[i] + hi[i])) for i, j in enumerate(robot.joint_names)])
     amp = np.minimum(TASK_RANGE_FRACTION * 0.5 * (hi - lo), TASK_MAX_AMPLITUDE)
     amp = np.where(np.isfinite(vmax) & (vmax > 0), np.minimum(amp, TASK_SPEED_FRACTION * vmax / omega),
                    amp)  # fmt: skip
+    amp = np.minimum(amp, np.minimum(center - lo, hi - center))
     return {
-        "center_rad": [round(float(x), 6) for x in 0.5 * (lo + hi)],
+        "center_rad": [round(float(x), 6) for x in center],
         "amplitude_rad": [round(float(x), 6) for x in amp],
         "omega_rad_s": [float(x) for x in omega],
         "phase_rad": [0.0] * n,
@@ -392,7 +397,8 @@ def robot_defaults(section) -> dict[str, dict]:
     :class:`~tdsmc.scenario.RobotSection`), as scenario sections:
 
     * ``limits.tau_max``: the robot's effort limits;
-    * ``joint_reference``: :func:`default_joint_task`;
+    * ``joint_reference``: :func:`default_joint_task`, around the bundled robot's home posture
+      if it has one (``BundledRobot.home``);
     * ``initial``: the paper's offset (0.15, -0.08, 0.10) rad repeated over the joints, at rest;
     * ``friction`` and ``disturbance`` as accelerations of each joint's effective inertia
       ``m_i = 1 / (M^-1)_ii`` at the task's centre (the inertia the joint feels with the others
@@ -412,13 +418,17 @@ def robot_defaults(section) -> dict[str, dict]:
     robot = _load_robot_cached(section, _file_stamp(section.urdf or section.mjcf))
     n = robot.n_dof
     eff = np.asarray(robot.effort_limit, dtype=np.float64)
-    task = default_joint_task(robot)
+    from .robots.loader import BUNDLED
+
+    entry = BUNDLED.get(section.model) if section.model else None
+    task = default_joint_task(robot, entry.home if entry else None)
+    around = "its home posture" if entry and entry.home else "the middle of each joint's range"
     m_ii = 1.0 / np.diag(np.linalg.inv(robot.mass_matrix(np.asarray(task["center_rad"]))))
     out: dict = {
         "name": f"{section.display_name}_task",
         "description": (
-            f"Default task of {section.display_name}: joint-space sinusoids around the middle "
-            "of each joint's range for 20 s at 1 ms, the paper's kind of initial offset, "
+            f"Default task of {section.display_name}: joint-space sinusoids around {around} "
+            "for 20 s at 1 ms, the paper's kind of initial offset, "
             "friction and disturbance scaled to each joint's inertia (tdsmc.reference."
             "robot_defaults)."
         ),

@@ -57,6 +57,9 @@ class BundledRobot:
     upstream_version: str = "6.0.0"
     origin: str = ""
     licence: str = ""
+    #: documented home posture, joint name -> rad: the centre of the default task
+    #: (:func:`tdsmc.reference.default_joint_task`); None: the middle of each joint's range
+    home: tuple[tuple[str, float], ...] | None = None
 
 
 #: The robots known by name. Adding a robot: put its URDF in ``data/`` and add an entry here.
@@ -74,6 +77,11 @@ BUNDLED: dict[str, BundledRobot] = {
         upstream="panda_description/urdf/panda.urdf",
         origin="https://github.com/frankaemika/franka_ros (franka_description)",
         licence="Apache-2.0",
+        # the "ready" posture: group_state "default" of example-robot-data's panda.srdf (and
+        # franka_ros's ready pose); away from the q2 = 0 alignment of joints 1 and 3
+        home=(("panda_joint1", 0.0), ("panda_joint2", -0.785398), ("panda_joint3", 0.0),
+              ("panda_joint4", -2.35619), ("panda_joint5", 0.0), ("panda_joint6", 1.5707),
+              ("panda_joint7", 0.785398)),  # fmt: skip
     ),
     "ur5": BundledRobot(
         file="ur5.urdf",
