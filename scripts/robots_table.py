@@ -73,7 +73,8 @@ def main() -> None:
         J = controller_for(sc, "proposed").J_bar
         t, Ms = gains.mass_along_reference(sc)
         worst, k = gains.tde_condition(Ms, J)
-        print(f"\n**{robot}** ({sc.n_dof} joints, {sc.name}): worst TDE-condition value of the "
+        task = Scenario.for_robot(robot).name
+        print(f"\n**{robot}** ({sc.n_dof} joints, {task}): worst TDE-condition value of the "
               f"proposed J_bar on the true plant {worst:.4f} (t = {t[k]:.3g} s)\n")  # fmt: skip
         print("| controller | plant | RMSE (rad) | max abs e (rad) | convergence (s) | peak tau / "
               "tau_max | time in saturation | chattering / tau_max | wall (s) |")  # fmt: skip
