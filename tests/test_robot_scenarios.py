@@ -432,3 +432,29 @@ def test_gntsmc_on_the_panda_through_the_cli(tmp_path):
     assert r.exit_code == 0, r.output
     assert json.loads((out / "metrics.json").read_text())["status"] == "ok"
     assert (out / "overview.png").is_file()
+
+
+def test_the_pandas_default_task_is_centred_on_its_documented_ready_posture():
+    """The centre is the ``default`` group state of the upstream SRDF (example-robot-data),
+    not the middle of the ranges (joint 2 = 0, joints 1 and 3 collinear); the UR5 has none
+    and keeps the middle of its ranges."""
+    import xml.etree.ElementTree as ET
+
+    from tdsmc.robots import loader
+
+    sc = Scenario.for_robot("panda")
+    robot = tdsmc.load_robot("panda")
+    erd = loader.example_robot_data_dir()
+    if erd is not None:
+        srdf = ET.parse(erd / "panda_description" / "srdf" / "panda.srdf").getroot()
+        state = next(g for g in srdf.iter("group_state") if g.get("name") == "default")
+        ready = {j.get("name"): float(j.get("value")) for j in state.iter("joint")}
+        assert list(sc.joint_reference.center_rad) == [ready[n] for n in robot.joint_names]
+    assert sc.joint_reference.center_rad[1] == -0.785398
+    # away from the alignment: 1 - M13^2 / (M11 M33), 0.025 at the middle of the ranges, stays
+    # above 0.1 along the whole task (0.136 measured)
+    _, Ms = gains.mass_along_reference(sc, true_plant=False)
+    assert (1.0 - Ms[:, 0, 2] ** 2 / (Ms[:, 0, 0] * Ms[:, 2, 2])).min() > 0.1
+    ur5 = tdsmc.load_robot("ur5")
+    mid = 0.5 * (np.asarray(ur5.position_lower) + np.asarray(ur5.position_upper))
+    np.testing.assert_allclose(Scenario.for_robot("ur5").joint_reference.center_rad, mid, atol=1e-6)
