@@ -386,7 +386,9 @@ _KNOWN = {
     "15 % model error; up to 12.5 rad/s^2) exceeds the paper's switching gain through J0, "
     "0.85 x 14 = 11.9 rad/s^2 (gone without the disturbance or with the exact nominal model)",
     ("ur5", "nftsmc"): "the same elbow excursion as ntsmc (0.19 rad)",
-    ("panda", "ntsmc"): "an excursion of joint 6 (wrist) to 0.35 rad near t = 11 s",
+    ("panda", "ntsmc"): "joint 6 (wrist) goes to 0.35 rad near t = 11 s: the same cause as on "
+    "the UR5 (its perturbation acceleration reaches 12.4 rad/s^2; below 4.4e-4 rad without the "
+    "disturbance or with the exact nominal model)",
 }
 
 
