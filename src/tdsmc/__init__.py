@@ -22,6 +22,7 @@ from .controllers import (
     NTSMCParams,
     ProposedParams,
 )
+from .params import load_params
 from .result import Result
 from .robots.loader import load_robot
 from .scenario import Scenario, ScenarioError, load_scenario, preflight
@@ -36,6 +37,7 @@ __all__ = [
     "Result",
     "Scenario",
     "ScenarioError",
+    "load_params",
     "load_robot",
     "load_scenario",
     "preflight",

@@ -141,11 +141,12 @@ def _say_written(out: Path, files: list[str]) -> None:
 @_guard
 def simulate(
     controller: str = typer.Option(
-        "proposed",
+        None,
         "--controller",
         "-c",
         metavar="NAME",
-        help="proposed, ntsmc, nftsmc, gntsmc or ctc.",
+        help="proposed (default), ntsmc, nftsmc, gntsmc, ctc or pdg.",
+        show_default=False,
     ),
     scenario: str = typer.Option(
         "paper",
@@ -153,6 +154,13 @@ def simulate(
         "-s",
         metavar="NAME|FILE",
         help="'paper' (or another bundled name) or a path to a TOML file.",
+    ),
+    params: str = typer.Option(
+        None,
+        "--params",
+        metavar="FILE",
+        help="The controller's parameters from a TOML file (controller = NAME and a [params] "
+        "table; what 'tdsmc tune' writes as best.toml). Default: the robot's default gains.",
     ),
     plant: Plant = typer.Option(
         Plant.closed_form, "--plant", metavar="PLANT", help="closed-form or mujoco."
@@ -200,6 +208,8 @@ def simulate(
     problems: list[str] = []
     if not isinstance(robot, str):  # also when called as a function without it (rerun)
         robot = None
+    if not isinstance(params, str):
+        params = None
     if robot is not None and scenario != "paper":
         problems.append("--robot: give either --scenario or --robot (its default task), not both")
         sc = None
@@ -207,11 +217,25 @@ def simulate(
         sc = _collect(problems, Scenario.for_robot, robot)
     else:
         sc = _collect(problems, load_scenario, scenario)
-    ctrl = _collect(problems, C.resolve, controller)
+    if params is not None:
+        from .params import load_params
+
+        ctrl = _collect(problems, load_params, params)
+        if ctrl is not None and controller is not None and controller != ctrl.name:
+            problems.append(f"--controller: got {controller!r}, but --params {params} is for "
+                            f"{ctrl.name!r}; expected the same controller or no --controller")  # fmt: skip
+            ctrl = None
+    else:
+        ctrl = _collect(problems, C.resolve, controller or "proposed")
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
-        ctrl = _collect(problems, controller_for, sc, controller)
+        ctrl = _collect(problems, controller_for, sc, ctrl if params else ctrl.name)
+    if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
+        try:
+            ctrl.pack(sc.n_dof, sc.time.sample_time_s, sc.tau_max_array())
+        except C.ControllerError as e:
+            problems += [f"{params}: params.{ln.split('.', 1)[-1]}" for ln in str(e).splitlines()]
     problems += output_dir_problems(out, "--out")
     if problems:
         _bad_input(problems)
@@ -245,6 +269,7 @@ def simulate(
                     "seed": sc.seed,
                     "duration_s": sc.time.duration_s,
                     "overrides": {"substeps": substeps, "seed": seed, "duration_s": duration},
+                    "params_file": params,
                     "status": res.status,
                     "versions": versions(),
                 },  # fmt: skip
@@ -449,6 +474,87 @@ def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path."
         f"||I - M(q)^-1 J_bar|| = {worst:.4f} (< 1 needed) at t = {t[k]:.4g} s, "
         f"q_ref = [{', '.join(f'{x:.4g}' for x in q)}] rad"
     )
+
+
+# ------------------------------------------------------------------------------------ tuning
+
+
+@app.command(short_help="Tune a controller's gains (Optuna TPE); resumable.")
+@_guard
+def tune(
+    controller: str = typer.Option(
+        ...,
+        "--controller",
+        "-c",
+        metavar="NAME|all",
+        help="A controller with a search space (proposed, ntsmc, nftsmc, gntsmc, ctc, pdg), or "
+        "'all': the study's controllers (else the paper's four), one sub-folder each.",
+    ),
+    scenario: str = typer.Option(
+        None,
+        "--scenario",
+        "-s",
+        metavar="NAME|FILE",
+        help="Tune on this scenario's default conditions (docs/tuning.md; default: paper).",
+    ),
+    study: str = typer.Option(
+        None,
+        "--study",
+        metavar="STUDY.toml",
+        help="Tune on the sampled conditions of a study file (and read its [tune] table).",
+    ),
+    trials: int = typer.Option(
+        None,
+        "--trials",
+        "-n",
+        metavar="N",
+        help="Trials per controller, failed ones included (default: the study's [tune] trials).",
+    ),
+    out: str = _out_option(..., "Tuning folder (optuna.db, best.toml, trials.csv, tune.json; "
+                           "rerunning the same command resumes)."),  # fmt: skip
+    seed: int = typer.Option(
+        None, "--seed", metavar="N", help="Sampler seed (default: the study's [tune] seed, or 0)."
+    ),
+    workers: int = typer.Option(
+        None,
+        "--workers",
+        metavar="N",
+        help="Threads running a trial's conditions (default: one per CPU).",
+    ),
+    restart: bool = typer.Option(
+        False, "--restart", help="Discard the tuning in OUT and start over."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Tune a controller's gains with Optuna (TPE, seeded) over its declared search space
+    (every trial meets the paper's conditions; J_bar is not tuned), minimising the mean over
+    fixed conditions of RMSE plus effort and chattering penalties (docs/tuning.md); a trial
+    whose run diverges is FAILED. Writes OUT/best.toml (load it with 'tdsmc simulate
+    --params'), OUT/trials.csv, OUT/tune.json and OUT/optuna.db. Rerunning the same command
+    resumes a killed tuning. With --controller all and a study whose [tune] table sets
+    holdout_seed and holdout_samples, every controller is tuned with the same budget and then
+    compared with its paper gains on held-out conditions (OUT/comparison.json, .csv).
+
+    Exits 1 if a controller had no completed trial."""
+    from .tune import tune as _tune
+
+    summaries = _tune(controller, scenario=scenario, study=study, trials=trials, out=out,
+                      seed=seed, workers=workers, restart=restart, progress=not quiet)  # fmt: skip
+    bad = []
+    for s in summaries:
+        best = "no completed trial" if s.best_value is None else (
+            f"best J = {s.best_value:.4g} (trial {s.best_index})")  # fmt: skip
+        typer.echo(f"{s.controller}: {s.n_trials} trials ({s.n_run} run now), {s.n_complete} "
+                   f"complete, {s.n_diverged} diverged; {best}; wrote {s.out}/")  # fmt: skip
+        if s.best_value is None:
+            bad.append(s.controller)
+    comp = Path(out) / "comparison.json"
+    if controller == "all" and comp.exists():
+        typer.echo(f"held-out comparison: {comp}")
+    if bad:
+        typer.secho(f"no completed trial for {', '.join(bad)} (every trial diverged); exit code "
+                    f"{EXIT_RUN_FAILED}", fg=typer.colors.RED, err=True)  # fmt: skip
+        raise typer.Exit(code=EXIT_RUN_FAILED)
 
 
 # ----------------------------------------------------------------------------------- studies

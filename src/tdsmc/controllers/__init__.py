@@ -19,6 +19,7 @@ from .nftsmc import NFTSMCParams
 from .ntsmc import NTSMCParams
 from .pdg import PDGParams
 from .proposed import ProposedParams
+from .search import SearchSpace
 
 #: name -> parameter class, in the paper's order (ctc and pdg last: they are ours, not the paper's)
 REGISTRY: dict[str, type[ControllerParams]] = {}
@@ -29,8 +30,10 @@ def register(params_cls: type[ControllerParams], *, replace: bool = False):
     """Make a controller available by name to :func:`tdsmc.simulate`, the CLI and scenarios.
 
     ``params_cls`` is a :class:`ControllerParams` subclass with a non-empty ``name`` and a
-    compiled ``kernel`` (``tdsmc._jit.njit_inline``) of the common signature. Returns the class,
-    so it can be used as a decorator. Registering a taken name raises unless ``replace``.
+    compiled ``kernel`` (``tdsmc._jit.njit_inline``) of the common signature, and optionally a
+    ``search_space`` for ``tdsmc tune`` (:mod:`.search`; its corners must be valid parameters).
+    Returns the class, so it can be used as a decorator. Registering a taken name raises unless
+    ``replace``.
     """
     if not (isinstance(params_cls, type) and issubclass(params_cls, ControllerParams)):
         raise TypeError(f"register: got {params_cls!r}; expected a ControllerParams subclass")
@@ -43,6 +46,12 @@ def register(params_cls: type[ControllerParams], *, replace: bool = False):
         raise ValueError(f"{params_cls.__name__}.kernel: not set; expected the compiled law")
     if name in REGISTRY and REGISTRY[name] is not params_cls and not replace:
         raise ValueError(f"controller {name!r} is already registered ({REGISTRY[name].__name__})")
+    space = getattr(params_cls, "search_space", None)
+    if space is not None:  # the tuner's search space: its corners must be valid parameters
+        if not isinstance(space, SearchSpace):
+            raise TypeError(f"{params_cls.__name__}.search_space: got {space!r}; expected a "
+                            "tdsmc.controllers.search.SearchSpace or None")  # fmt: skip
+        space.check(params_cls)
     REGISTRY[name] = params_cls
     return params_cls
 
@@ -81,6 +90,7 @@ __all__ = [
     "NTSMCParams",
     "PDGParams",
     "ProposedParams",
+    "SearchSpace",
     "StepInputError",
     "StepOutputError",
     "controller_class",

@@ -185,6 +185,8 @@ class ControllerParams(BaseModel):
     model_terms: ClassVar[str] = "full"
     #: names of the per-joint internal signals the kernel writes, in order
     internals: ClassVar[tuple[str, ...]] = ()
+    #: the gains ``tdsmc tune`` may change (a :class:`.search.SearchSpace`; None: not tunable)
+    search_space: ClassVar[object | None] = None
 
     def __init__(self, **data):
         try:

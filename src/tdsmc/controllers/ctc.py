@@ -16,6 +16,7 @@ import numpy as np
 from .._jit import njit_inline
 from .base import ControllerParams, PerJoint
 from .common import apply_nominal_model
+from .search import Float, SearchSpace
 
 V_KP, V_KD = range(2)
 
@@ -49,3 +50,10 @@ def ctc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_
 
 
 CTCParams.kernel = staticmethod(ctc_kernel)
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): positive PD gains (1/s^2, 1/s)
+SEARCH_SPACE = SearchSpace(
+    dims=(Float("Kp", 10.0, 10000.0, log=True), Float("Kd", 1.0, 200.0, log=True))
+)
+CTCParams.search_space = SEARCH_SPACE

@@ -27,6 +27,7 @@ from pydantic import model_validator
 from .._jit import njit, njit_inline
 from .base import ControllerParams, PerJoint, PositiveFloat
 from .common import apply_nominal_model, sgn, spow, x_log_abs
+from .search import Float, SearchSpace
 
 V_RHO1, V_RHO2, V_Z1, V_K3, V_L = range(5)
 S_TBAR, S_XI, S_K, S_G_CORRECTED, S_Z1_FACTOR, S_QDD0_ZERO = range(6)
@@ -160,3 +161,20 @@ def gntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, i
 
 
 GNTSMCParams.kernel = staticmethod(gntsmc_kernel)
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): the paper's conditions (rho1,
+# rho2 > 0, z1 >= 2, t_bar > 0, 0 < Xi < 1, kappa3_bar, L > 0) hold at every point.
+SEARCH_SPACE = SearchSpace(
+    dims=(
+        Float("rho1", 0.5, 50.0, log=True),
+        Float("rho2", 0.01, 1.0, log=True),
+        Float("z1", 2.0, 3.0),
+        Float("t_bar", 0.01, 0.5, log=True),
+        Float("Xi", 0.05, 0.95),
+        Float("kappa3_bar", 2.0, 200.0, log=True),
+        Float("L", 500.0, 50000.0, log=True),
+    ),
+    not_tuned="g_form, pi_form and initial_accel (readings of the paper's ambiguities 10-12)",
+)
+GNTSMCParams.search_space = SEARCH_SPACE

@@ -18,6 +18,7 @@ from pydantic import model_validator
 from .._jit import njit_inline
 from .base import ControllerParams, PerJoint, PositiveFloat
 from .common import apply_nominal_model, sgn, spow
+from .search import Float, SearchSpace
 
 V_K, V_T, V_K1, V_K2 = range(4)
 
@@ -79,3 +80,28 @@ def nftsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, i
 
 
 NFTSMCParams.kernel = staticmethod(nftsmc_kernel)
+
+
+def _nftsmc_fields(values):
+    """A point of the search space -> fields: ``h1 = h2 + (h1 - h2)`` with ``h1 - h2 > 0``."""
+    out = {k: v for k, v in values.items() if k != "h1-h2"}
+    out["h1"] = values["h2"] + values["h1-h2"]
+    return out
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): the paper's conditions (K, T,
+# kappa1, kappa2 > 0; 1 < h2 < 2; h1 > h2) hold by construction: h1 is sampled as h2 plus a
+# positive difference (Table 1: h2 = 1.4, h1 - h2 = 0.21).
+SEARCH_SPACE = SearchSpace(
+    dims=(
+        Float("K", 0.5, 50.0, log=True),
+        Float("T", 0.03, 3.0, log=True),
+        Float("kappa1", 0.5, 100.0, log=True),
+        Float("kappa2", 0.5, 50.0, log=True),
+        Float("h2", 1.05, 1.95),
+        Float("h1-h2", 0.02, 1.0, log=True),
+    ),
+    derive=_nftsmc_fields,
+    not_tuned="p_form (the reading of the paper's ambiguity 10)",
+)
+NFTSMCParams.search_space = SEARCH_SPACE

@@ -20,6 +20,7 @@ from pydantic import model_validator
 from .._jit import njit_inline
 from .base import ControllerParams, PerJoint
 from .common import apply_nominal_model, sgn, spow
+from .search import Choice, Float, SearchSpace, odd_ratios
 
 V_H, V_K1, V_K2 = range(3)
 
@@ -81,3 +82,26 @@ def ntsmc_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, in
 
 
 NTSMCParams.kernel = staticmethod(ntsmc_kernel)
+
+
+def _ntsmc_fields(values):
+    """A point of the search space -> fields: the odd ratio ``"p/q"`` -> ``zeta1 = p``,
+    ``zeta2 = q``."""
+    p, q = (int(x) for x in values["zeta1/zeta2"].split("/"))
+    return {"H": values["H"], "kappa1": values["kappa1"], "kappa2": values["kappa2"],
+            "zeta1": p, "zeta2": q}  # fmt: skip
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): the paper's conditions (H, kappa1,
+# kappa2 > 0; zeta1, zeta2 positive odd with 1 < zeta1/zeta2 < 2) hold by construction: the ratio
+# is one of the odd ratios in (1, 2) with numerator <= 15 (Table 1's 7/5 among them).
+SEARCH_SPACE = SearchSpace(
+    dims=(
+        Float("H", 0.03, 3.0, log=True),
+        Float("kappa1", 0.5, 100.0, log=True),
+        Float("kappa2", 0.5, 50.0, log=True),
+        Choice("zeta1/zeta2", odd_ratios(1.0, 2.0)),
+    ),
+    derive=_ntsmc_fields,
+)
+NTSMCParams.search_space = SEARCH_SPACE

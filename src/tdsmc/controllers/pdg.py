@@ -16,6 +16,7 @@ import numpy as np
 
 from .._jit import njit_inline
 from .base import ControllerParams, PerJoint
+from .search import Float, SearchSpace
 
 # packed layout: Kp (n), Kd (n)
 V_KP, V_KD = range(2)
@@ -50,3 +51,11 @@ def pdg_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_
 
 
 PDGParams.kernel = staticmethod(pdg_kernel)
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): positive gains in N·m/rad and
+# N·m·s/rad on the paper's robot (scaled per joint on others, tdsmc.gains.gain_scale)
+SEARCH_SPACE = SearchSpace(
+    dims=(Float("Kp", 5.0, 2000.0, log=True), Float("Kd", 0.5, 200.0, log=True))
+)
+PDGParams.search_space = SEARCH_SPACE

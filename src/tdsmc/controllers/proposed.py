@@ -38,6 +38,7 @@ from .common import (
     switched_exponent_down,
     switched_exponent_up,
 )
+from .search import Choice, Float, SearchSpace
 
 # packed layout: per-joint vectors (each n long), then scalars
 (V_JBAR, V_ZETA, V_XI, V_M3, V_M4, V_M5, V_M6, V_M7, V_M8, V_DW, V_TAUMAX, V_EPS5, V_EPS6) = range(
@@ -293,3 +294,41 @@ def proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out,
 
 
 ProposedParams.kernel = staticmethod(proposed_kernel)
+
+
+# -- search space of ``tdsmc tune`` (tdsmc.controllers.search): ranges on the paper's robot, each
+# containing Table 1's value; every point meets the conditions of Theorem 1 and eqs. (31), (47),
+# (52): 0 < a < 1, r > 0, h even, l_up > 1, 0.5 < l_down < 1, every gain > 0. zeta_bar, xi_bar,
+# m7, m8 and dW_bar are in N·m (scaled per joint on other robots, tdsmc.gains.gain_scale).
+SEARCH_SPACE = SearchSpace(
+    dims=(
+        Float("zeta_bar", 5.0, 500.0, log=True),
+        Float("xi_bar", 1e-4, 0.1, log=True),
+        Float("m3", 0.2, 20.0, log=True),
+        Float("m4", 0.2, 20.0, log=True),
+        Float("l3", 1.05, 2.5),
+        Float("l4", 0.55, 0.95),
+        Float("a1", 0.05, 0.95),
+        Float("r1", 0.5, 500.0, log=True),
+        Choice("h1", (2, 4, 6)),
+        Float("m5", 0.5, 50.0, log=True),
+        Float("m6", 0.5, 50.0, log=True),
+        Float("l5", 1.05, 2.5),
+        Float("l6", 0.55, 0.95),
+        Float("a2", 0.05, 0.95),
+        Float("r2", 0.5, 500.0, log=True),
+        Choice("h2", (2, 4, 6)),
+        Float("m7", 0.3, 30.0, log=True),
+        Float("m8", 0.3, 30.0, log=True),
+        Float("l7", 1.05, 2.5),
+        Float("l8", 0.55, 0.95),
+        Float("a3", 0.05, 0.95),
+        Float("r3", 1.0, 1000.0, log=True),
+        Choice("h3", (2, 4, 6)),
+        Float("dW_bar", 1e-4, 0.1, log=True),
+    ),
+    not_tuned="J_bar (the TDE gain: chosen by tdsmc.gains against the TDE condition, or the "
+    "user's), chi (the surface's near-zero switch, a numerical constant), tde_torque and "
+    "psi_form (readings of the paper's ambiguities 1 and 5)",
+)
+ProposedParams.search_space = SEARCH_SPACE

@@ -91,6 +91,8 @@ class StudyFile(_M):
     factor: Annotated[list[Factor], _Expect("an array of [[factor]] tables")] = Field(
         default_factory=list
     )
+    # read by tdsmc tune (validated there, tdsmc.tune.TuneSection); ignored by study run
+    tune: Annotated[dict[str, Any] | None, _Expect("a [tune] table")] = None
 
 
 class Study:
