@@ -186,9 +186,11 @@ def main(argv=None) -> int:
                 "'metrics.rmse_window_s': [0.0, 0.01]}); "
                 "tdsmc.simulate_many([(sc, c) for c in ('ntsmc', 'nftsmc', 'gntsmc', 'proposed')])")
         subprocess.check_call([sys.executable, "-c", warm])
-        cmd = [sys.executable, "-m", "tdsmc", "tune", "--study", str(STUDY), "--controller",
-               "all", "--out", args.run]  # fmt: skip
-        code = subprocess.call(cmd)
+        out = Path(args.run).resolve()
+        out = str(out.relative_to(ROOT)) if out.is_relative_to(ROOT) else str(out)
+        cmd = [sys.executable, "-m", "tdsmc", "tune", "--study",
+               str(STUDY.relative_to(ROOT)), "--controller", "all", "--out", out]  # fmt: skip
+        code = subprocess.call(cmd, cwd=ROOT)  # the result names the study as the README does
         if code:
             return code
     if src:

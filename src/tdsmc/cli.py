@@ -544,7 +544,8 @@ def tune(
     for s in summaries:
         best = "no completed trial" if s.best_value is None else (
             f"best J = {s.best_value:.4g} (trial {s.best_index})")  # fmt: skip
-        typer.echo(f"{s.controller}: {s.n_trials} trials ({s.n_run} run now), {s.n_complete} "
+        typer.echo(f"{s.controller}: {s.n_trials} trial{'s' * (s.n_trials != 1)} ({s.n_run} run "
+                   f"now), {s.n_complete} "
                    f"complete, {s.n_diverged} diverged; {best}; wrote {s.out}/")  # fmt: skip
         if s.best_value is None:
             bad.append(s.controller)

@@ -520,6 +520,16 @@ def _budget(study) -> list:
     return sorted(ts, key=lambda t: t.user_attrs.get("index", t.number))
 
 
+def _command_line() -> str:
+    """The command as typed (``python -m tdsmc`` shown as ``tdsmc``)."""
+    import shlex
+
+    argv = list(sys.argv)
+    if argv and Path(argv[0]).name == "__main__.py" and Path(argv[0]).parent.name == "tdsmc":
+        argv[0] = "tdsmc"
+    return shlex.join(argv)
+
+
 def _progress(enabled: bool, text: str) -> None:
     if enabled:
         print(text, file=sys.stderr, flush=True)
@@ -648,7 +658,7 @@ def _write_json(job: TuneJob, study, status: str, wall: float, best=None, best_p
         "are written; running: a tuning is under way or was killed (rerun the same command to "
         "resume)",
         "controller": job.controller,
-        "command_line": " ".join(sys.argv),
+        "command_line": _command_line(),
         "trials": job.trials,
         "n_finished_in_budget": len(_budget(study)),
         "n_complete": outcomes.count("ok"),
@@ -880,7 +890,7 @@ def compare(study, sec: TuneSection, jobs: list[TuneJob], summaries: list[TuneSu
         load = None
     doc = {
         "format": "tdsmc-fair-comparison",
-        "command_line": " ".join(sys.argv),
+        "command_line": _command_line(),
         "study": study.source,
         "study_hash": study.hash,
         "controllers": [j.controller for j in jobs],
