@@ -46,6 +46,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    PlainValidator,
     ValidationError,
     model_validator,
 )
@@ -59,6 +60,7 @@ __all__ = [
     "ROBOT_N_DOF",
     "DisturbanceSection",
     "DisturbanceTerm",
+    "ActuatorSection",
     "DivergenceSection",
     "FrictionSection",
     "InitialSection",
@@ -69,6 +71,7 @@ __all__ = [
     "RobotSection",
     "Scenario",
     "ScenarioError",
+    "SensorsSection",
     "Preflight",
     "TimeSection",
     "UncertaintySection",
@@ -121,6 +124,10 @@ PER_JOINT_FIELDS = (
     ("initial", "qd_rad_s"),
     ("uncertainty", "damping"),
     ("uncertainty", "armature"),
+    ("sensors", "encoder_counts_per_rev"),
+    ("sensors", "position_noise_std_rad"),
+    ("sensors", "velocity_noise_std_rad_s"),
+    ("disturbance", "random_std_nm"),
 )
 
 
@@ -191,6 +198,33 @@ def _vec(item: Any, *, length: int | None = None, min_length: int = 1, what: str
         Field(min_length=lo, max_length=length),
         _Expect(text),
     ]
+
+
+def _one_or_per_joint(*, integer: bool = False, text: str):
+    """One value for every joint or a list of one per joint (a list's length is checked against
+    the robot's joints with the other :data:`PER_JOINT_FIELDS`). Each value: a finite number
+    >= 0 (an integer accepted), or with ``integer`` an integer that is 0 or >= 2 and < 2**53
+    (no bools, no floats); ``text`` says so in error messages."""
+
+    def ok(x: Any) -> bool:
+        if isinstance(x, bool):
+            return False
+        if integer:
+            return isinstance(x, int) and (x == 0 or 2 <= x < 2**53)
+        return isinstance(x, (int, float)) and math.isfinite(x) and x >= 0
+
+    def check(v: Any) -> Any:
+        conv = int if integer else float
+        if isinstance(v, (list, tuple)):
+            if not v or not all(ok(x) for x in v):
+                raise ValueError(text)
+            return tuple(conv(x) for x in v)
+        if not ok(v):
+            raise ValueError(text)
+        return conv(v)
+
+    kind = (int | tuple[int, ...]) if integer else (float | tuple[float, ...])
+    return Annotated[kind, PlainValidator(check), _Expect(text)]
 
 
 def _expect_of(annotation: Any) -> str | None:
@@ -389,13 +423,73 @@ _TERM_KEYS = ", ".join(DisturbanceTerm.model_fields)
 
 
 class DisturbanceSection(_Model):
-    """``[disturbance]``: tau_d(t) as a sum of sinusoids; enters eq. (25) as ``tau - tau_d``."""
+    """``[disturbance]``: tau_d(t) as a sum of sinusoids (``terms``) plus, when
+    ``random_std_nm`` is not 0, a seeded random band-limited torque of that standard deviation
+    per joint whose spectrum is flat up to ``random_bandwidth_hz`` (:mod:`tdsmc.sensors`,
+    docs/sensors.md); enters eq. (25) as ``tau - tau_d``."""
 
     terms: Annotated[
         tuple[Annotated[DisturbanceTerm, _Expect(f"a table with keys {_TERM_KEYS}")], ...],
         BeforeValidator(_as_tuple),
         _Expect(f"a list of tables with keys {_TERM_KEYS}"),
     ] = Field(default_factory=_paper_disturbance)
+    random_std_nm: _one_or_per_joint(
+        text="a number >= 0 (N·m) or a list of one per joint") = 0.0  # fmt: skip
+    random_bandwidth_hz: Pos = 5.0
+
+
+def _any_on(v: Any) -> bool:
+    return any(v) if isinstance(v, tuple) else bool(v)
+
+
+class SensorsSection(_Model):
+    """``[sensors]``: what the controller measures instead of the true ``(q, qd)`` (all off by
+    default; docs/sensors.md gives the equations).
+
+    * ``encoder_counts_per_rev``: 0 (ideal) or the counts per revolution N of each joint's
+      encoder, ``q_m = round(q / step) step`` with ``step = 2 pi / N`` (one number or one per
+      joint);
+    * ``position_noise_std_rad``, ``velocity_noise_std_rad_s``: white Gaussian noise on the
+      measured position (before the quantisation) and velocity (one number or one per joint);
+    * ``velocity_source``: ``"measured"`` (``qd + noise``) or ``"finite_difference"``
+      (``(q_m[k] - q_m[k-1]) / K + noise``, of the quantised, noisy position);
+    * ``delay_samples``: the controller at sample k sees the measurement of sample
+      ``max(k - d, 0)``.
+    """
+
+    encoder_counts_per_rev: _one_or_per_joint(
+        integer=True, text="0 (ideal) or an integer >= 2 and < 2**53 (counts per revolution), "
+        "or a list of one per joint") = 0  # fmt: skip
+    position_noise_std_rad: _one_or_per_joint(
+        text="a number >= 0 (rad) or a list of one per joint") = 0.0  # fmt: skip
+    velocity_noise_std_rad_s: _one_or_per_joint(
+        text="a number >= 0 (rad/s) or a list of one per joint") = 0.0  # fmt: skip
+    velocity_source: Annotated[
+        Literal["measured", "finite_difference"], _Expect("'measured' or 'finite_difference'")
+    ] = "measured"
+    delay_samples: _int(ge=0, le=MAX_SAMPLES) = 0
+
+    @property
+    def active(self) -> bool:
+        """True when the controller does not see the true state."""
+        return (_any_on(self.encoder_counts_per_rev) or _any_on(self.position_noise_std_rad)
+                or _any_on(self.velocity_noise_std_rad_s) or self.delay_samples > 0
+                or self.velocity_source != "measured")  # fmt: skip
+
+
+class ActuatorSection(_Model):
+    """``[actuator]``: between the saturated command and the joint (off by default;
+    docs/sensors.md): a transport delay of ``delay_samples`` samples (zero torque before the
+    first command arrives), then a first-order lag ``T dtau/dt = u - tau`` with
+    ``T = lag_time_constant_s`` (0: none), integrated exactly over each RK4 stage."""
+
+    delay_samples: _int(ge=0, le=MAX_SAMPLES) = 0
+    lag_time_constant_s: NonNeg = 0.0
+
+    @property
+    def active(self) -> bool:
+        """True when the joint does not receive the saturated command as it is."""
+        return self.delay_samples > 0 or self.lag_time_constant_s > 0.0
 
 
 class UncertaintySection(_Model):
@@ -498,6 +592,8 @@ class Scenario(_Model):
     disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
     uncertainty: UncertaintySection = Field(default_factory=UncertaintySection)
     limits: LimitsSection = Field(default_factory=LimitsSection)
+    sensors: SensorsSection = Field(default_factory=SensorsSection)
+    actuator: ActuatorSection = Field(default_factory=ActuatorSection)
     initial: InitialSection = Field(default_factory=InitialSection)
     metrics: MetricsSection = Field(default_factory=MetricsSection)
     divergence: DivergenceSection = Field(default_factory=DivergenceSection)
@@ -572,7 +668,7 @@ class Scenario(_Model):
             n = robot.n_dof
             for sec, key in PER_JOINT_FIELDS:
                 v = getattr(getattr(self, sec), key)
-                if len(v) != n:
+                if isinstance(v, tuple) and len(v) != n:
                     problems.append(
                         ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
                     )
@@ -854,7 +950,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     if n is not None:
         for sec, key in PER_JOINT_FIELDS:
             v = get((sec, key))
-            if not isinstance(v, _Bad) and len(v) != n:
+            if isinstance(v, (list, tuple)) and len(v) != n:
                 problems.append(
                     ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
                 )
@@ -899,6 +995,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                     f"it gives {round(steps) + 1}",
                 )
             )
+    problems.extend(_sensing_problems(get, T, K))
     window = get(("metrics", "rmse_window_s"))
     if not isinstance(T, _Bad) and not isinstance(window, _Bad) and window[1] > T:
         problems.append(
@@ -915,6 +1012,40 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                     f"a number < the Nyquist frequency 0.5 / time.sample_time_s = {nyquist:g} Hz",
                 )
             )
+    return problems
+
+
+def _sensing_problems(get, T: Any, K: Any) -> list[tuple[tuple[str | int, ...], Any, str]]:
+    """[sensors], [actuator] and the random disturbance against the time grid: a delay shorter
+    than the run, a random disturbance's bandwidth that its realisation can resolve (at least
+    one frequency 1 / (2 duration) and below the sampling Nyquist frequency)."""
+    problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    if isinstance(T, _Bad) or isinstance(K, _Bad) or not (T > 0 and K > 0):
+        return problems
+    steps = T / K
+    if not math.isfinite(steps):
+        return problems
+    n_steps = round(steps) + 1
+    for sec in ("sensors", "actuator"):
+        d = get((sec, "delay_samples"))
+        if isinstance(d, int) and not isinstance(d, bool) and d >= n_steps:
+            problems.append(
+                ((sec, "delay_samples"), d, f"fewer than the run's {n_steps} samples "
+                 "(time.duration_s / time.sample_time_s + 1)")  # fmt: skip
+            )
+    std = get(("disturbance", "random_std_nm"))
+    bw = get(("disturbance", "random_bandwidth_hz"))
+    on = isinstance(std, (int, float, list, tuple)) and not isinstance(std, bool) and (
+        any(std) if isinstance(std, (list, tuple)) else bool(std)
+    )
+    if on and isinstance(bw, (int, float)) and not isinstance(bw, bool):
+        lo, hi = 1.0 / (2.0 * T), 0.5 / K
+        if not lo <= bw < hi:
+            problems.append(
+                (("disturbance", "random_bandwidth_hz"), bw,
+                 f"a number >= 1 / (2 time.duration_s) = {lo:g} Hz and < the Nyquist frequency "
+                 f"0.5 / time.sample_time_s = {hi:g} Hz (disturbance.random_std_nm is on)")
+            )  # fmt: skip
     return problems
 
 
