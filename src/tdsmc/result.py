@@ -30,6 +30,8 @@ def _finite_or_none(v):
 
 
 ARRAY_FIELDS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau_applied")
+#: arrays a run has only with sensor or actuator models on (None otherwise)
+OPTIONAL_ARRAY_FIELDS = ("q_measured", "qd_measured", "tau_joint")
 
 
 @dataclass(eq=False)
@@ -45,6 +47,12 @@ class Result:
     From :func:`~tdsmc.simulate`, ``t`` and ``q_ref, qd_ref, qdd_ref`` are read-only views of
     the scenario's cached reference trajectory (shared by every run of that scenario); copy
     them to modify them. The other arrays belong to the result.
+
+    With ``[sensors]`` on, ``q_measured, qd_measured`` are what the controller saw at each
+    sample (quantised, noisy, delayed; :mod:`tdsmc.sensors`) while ``q, qd`` (and the errors
+    and metrics) stay the true state; with ``[actuator]`` on, ``tau_joint`` is the torque at the
+    joint at ``t_k`` (after the actuator's delay and lag) while ``tau_applied`` stays the
+    saturated torque the controller sent. Each is None when its models are off.
     """
 
     t: np.ndarray
@@ -65,6 +73,9 @@ class Result:
     scenario_toml: str = ""
     wall_time_s: float = float("nan")
     meta: dict = field(default_factory=dict)
+    q_measured: np.ndarray | None = None
+    qd_measured: np.ndarray | None = None
+    tau_joint: np.ndarray | None = None
 
     # ---------------------------------------------------------------- derived quantities
     @property
@@ -189,6 +200,9 @@ class Result:
     def save(self, path) -> Path:
         """Write an ``.npz`` with every array and a JSON ``meta`` record, atomically."""
         arrays = {k: getattr(self, k) for k in ARRAY_FIELDS}
+        for k in OPTIONAL_ARRAY_FIELDS:
+            if getattr(self, k) is not None:
+                arrays[k] = getattr(self, k)
         for k, v in self.internals.items():
             arrays[f"internal_{k}"] = v
         meta = {
@@ -216,6 +230,7 @@ class Result:
             with np.load(path, allow_pickle=False) as z:
                 meta = loads_strict(str(z["meta"]))
                 arrays = {k: z[k] for k in ARRAY_FIELDS}
+                arrays.update({k: z[k] for k in OPTIONAL_ARRAY_FIELDS if k in z.files})
                 internals = {k: z[f"internal_{k}"] for k in meta.pop("internals")}
             return cls(**arrays, internals=internals, **meta)
         except OSError:

@@ -223,8 +223,9 @@ def _one_or_per_joint(*, integer: bool = False, text: str):
             raise ValueError(text)
         return conv(v)
 
-    kind = (int | tuple[int, ...]) if integer else (float | tuple[float, ...])
-    return Annotated[kind, PlainValidator(check), _Expect(text)]
+    # typed Any for pydantic (the validator above is the whole check; a union type would make
+    # pydantic's serializer warn about the tuple it returns)
+    return Annotated[Any, PlainValidator(check), _Expect(text)]
 
 
 def _expect_of(annotation: Any) -> str | None:
@@ -1563,10 +1564,13 @@ def _fmt_bytes(n: float) -> str:
 def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | None = None,
                n_internals: int | None = None) -> dict[str, int]:  # fmt: skip
     """Estimated bytes one run allocates, by part: ``outputs`` (q, qd, tau_cmd, tau_applied and
-    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t and six
+    the controller internals, ``(n_steps, n_dof)`` float64 each; with sensor or actuator models
+    on also the readings, the joint torque and the noise samples), ``reference`` (t and six
     ``(n_steps, 3)`` arrays) and ``disturbance_table`` (closed-form plant only: 9 float64 per
-    RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
-    any shipped controller records, so that the estimate does not depend on the controller."""
+    RK4 substep, :func:`tdsmc.plant.disturbance_table`; with the random disturbance on, on
+    either plant, also its own table and the work arrays of its inverse FFT, 20 float64 per
+    substep and joint). ``n_internals`` defaults to the most any shipped controller records,
+    so that the estimate does not depend on the controller."""
 
     n, n_steps = scenario.n_dof, scenario.n_steps
     sub = scenario.time.substeps if substeps is None else int(substeps)
@@ -1577,6 +1581,12 @@ def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | N
         "reference": 8 * n_steps * (1 + 6 * 3),
         "disturbance_table": 8 * 9 * max(n_steps - 1, 0) * sub if plant == "closed-form" else 0,
     }
+    sen = scenario.sensors
+    if sen.active or scenario.actuator.active:  # readings, joint torque, the noise samples
+        noises = _any_on(sen.position_noise_std_rad) + _any_on(sen.velocity_noise_std_rad_s)
+        parts["outputs"] += 8 * n_steps * n * (3 + noises)
+    if _any_on(scenario.disturbance.random_std_nm):  # its table, the inverse FFT's work arrays
+        parts["disturbance_table"] += 8 * 20 * max(n_steps - 1, 0) * sub * n
     return parts
 
 

@@ -39,6 +39,15 @@ from .reference import initial_state, make_reference
 from .result import Result
 from .robots import fara_at2 as _fara
 from .robots import rbd as _rbd
+from .sensors import (
+    actuator_input_into,
+    delayed_into,
+    lag_stages_into,
+    lag_step_means_into,
+    measure_into,
+    random_disturbance_table,
+    sensing_for,
+)
 
 STATUS = {0: "ok", 1: "nonfinite", 2: "diverged", 3: "nonfinite"}
 PLANTS = ("closed-form", "mujoco")
@@ -193,6 +202,87 @@ def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, q0, qd
     return 0, n_steps
 
 
+def _closed_loop_sensed(p, state, uses_model, scales, plant_model, nominal_data, q0, qd0, q_ref,
+                        qd_ref, qdd_ref, K, substeps, tau_max, viscous, coulomb, dist, max_q,
+                        max_qd, q_step, pos_noise, vel_noise, finite_difference, meas_delay,
+                        act_delay, lag_T, out_q, out_qd, out_tau_cmd, out_tau_app, out_int,
+                        out_q_meas, out_qd_meas, out_tau_joint):  # fmt: skip
+    """:func:`_closed_loop` with the sensor and actuator models of :mod:`tdsmc.sensors` (run only
+    when ``[sensors]`` or ``[actuator]`` has a field on; the plain loop is left as it is).
+
+    At each sample the true state is checked and read by the sensor (:func:`measure_into`,
+    into ``out_q_meas[k], out_qd_meas[k]``); the controller (and the model-based laws' nominal
+    model) sees the reading of sample ``max(k - meas_delay, 0)``; ``tau_applied = sat(tau_cmd)``
+    is what it sends (and, for the proposed law's TDE, the torque it applied). The drive gets
+    ``u_k = tau_applied[k - act_delay]`` (0 before); with ``lag_T > 0`` the joint torque follows
+    the first-order lag exactly at every RK4 stage (:func:`lag_stages_into`), else it is
+    ``u_k`` held. ``out_tau_joint[k]`` is the joint torque at ``t_k``. The plant, the status
+    checks and ``out_q, out_qd`` use the true state.
+    """
+    n_steps = q_ref.shape[0]
+    n = q0.shape[0]
+    q = q0.copy()
+    qd = qd0.copy()
+    h = K / substeps
+    tau_cmd = np.empty(n)
+    tau_app = np.empty(n)
+    M0 = np.zeros((n, n))
+    h0 = np.zeros(n)
+    n_int = out_int.shape[0]
+    io = np.zeros((n_int, n))
+    qr = np.empty(n)
+    qdr = np.empty(n)
+    qddr = np.empty(n)
+    q_seen = np.empty(n)
+    qd_seen = np.empty(n)
+    u = np.empty(n)
+    lag = np.zeros(n)  # the joint torque of the lag, from 0
+    zero = np.zeros(n)
+    buf = np.zeros((1, substeps, 3, n))
+    has_lag = lag_T > 0.0
+    for k in range(n_steps):
+        t = k * K
+        st = _state_status(q, qd, max_q, max_qd)
+        if st != 0:
+            return st, k
+        measure_into(k, q, qd, K, q_step, pos_noise, vel_noise, finite_difference, out_q_meas,
+                     out_qd_meas)  # fmt: skip
+        delayed_into(k, meas_delay, out_q_meas, q_seen)
+        delayed_into(k, meas_delay, out_qd_meas, qd_seen)
+        for i in range(n):
+            qr[i] = q_ref[k, i]
+            qdr[i] = qd_ref[k, i]
+            qddr[i] = qdd_ref[k, i]
+        if uses_model:
+            NOMINAL_MODEL(scales, nominal_data, q_seen, qd_seen, M0, h0)  # noqa: F821
+        KERNEL(p, state, t, q_seen, qd_seen, qr, qdr, qddr, M0, h0, tau_cmd, io)  # noqa: F821
+        bad = False
+        for i in range(n):
+            if not np.isfinite(tau_cmd[i]):
+                bad = True
+        if bad:
+            return 3, k
+        saturate(tau_cmd, tau_max, tau_app)
+        for i in range(n):
+            out_q[k, i] = q[i]
+            out_qd[k, i] = qd[i]
+            out_tau_cmd[k, i] = tau_cmd[i]
+            out_tau_app[k, i] = tau_app[i]
+            for j in range(n_int):
+                out_int[j, k, i] = io[j, i]
+        actuator_input_into(k, act_delay, out_tau_app, u)
+        for i in range(n):
+            out_tau_joint[k, i] = lag[i] if has_lag else u[i]
+        if k == n_steps - 1:
+            break
+        if has_lag:
+            lag_stages_into(k, u, lag, lag_T, h, substeps, dist, buf)
+            PLANT_SUBSTEPS(0, q, qd, zero, h, substeps, plant_model, viscous, coulomb, buf)  # noqa: F821
+        else:
+            PLANT_SUBSTEPS(k, q, qd, u, h, substeps, plant_model, viscous, coulomb, dist)  # noqa: F821
+    return 0, n_steps
+
+
 def _control_sample_into(p, state, uses_model, scales, nominal_data, t, q, qd, q_ref, qd_ref,
                          qdd_ref, tau_max, M0, h0, tau_cmd, tau_app, io):  # fmt: skip
     """One controller sample with caller-provided ``M0`` (n, n) and ``h0`` (n) work arrays:
@@ -238,6 +328,12 @@ def closed_loop(kernel, robot_kind: str = "fara_at2"):
     (:data:`ROBOT_KINDS`): :func:`_closed_loop` with the three functions bound, compiled on
     first use (or loaded from numba's cache) and kept for the process."""
     return _bound(_closed_loop, kernel, robot_kind, njit)
+
+
+def closed_loop_sensed(kernel, robot_kind: str = "fara_at2"):
+    """The compiled :func:`_closed_loop_sensed` for ``kernel`` on a robot of kind
+    ``robot_kind`` (the loop with sensor and actuator models)."""
+    return _bound(_closed_loop_sensed, kernel, robot_kind, njit)
 
 
 def control_sample_into_for(kernel, robot_kind: str = "fara_at2"):
@@ -295,6 +391,10 @@ class LoopInputs:
     max_q: float
     max_qd: float
     n_int: int
+    #: the sensor and actuator arrays (:func:`tdsmc.sensors.sensing_for`), None when all off
+    sensing: object = None
+    #: the random disturbance: ``(seed, std per joint, bandwidth_hz)``, None when off
+    random_disturbance: tuple | None = None
 
 
 def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> LoopInputs:
@@ -321,6 +421,13 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
     viscous, coulomb = scenario.friction_arrays()
     d_joint, d_amp, d_omega, d_phase = scenario.disturbance_arrays()
     q0, qd0 = initial_state(scenario, ref)
+    random_dist = None
+    dsec = scenario.disturbance
+    if np.any(np.asarray(dsec.random_std_nm, dtype=np.float64)):
+        from .sensors import per_joint
+
+        random_dist = (int(scenario.seed), per_joint(dsec.random_std_nm, n),
+                       float(dsec.random_bandwidth_hz))  # fmt: skip
     unc = scenario.uncertainty
     if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints and (
         unc.plant_is_nominal
@@ -360,6 +467,8 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         max_q=float(scenario.divergence.max_abs_q_rad),
         max_qd=float(scenario.divergence.max_abs_qd_rad_s),
         n_int=max(len(controller.internals), 1),
+        sensing=sensing_for(scenario, n_steps=ref.q.shape[0]),
+        random_disturbance=random_dist,
     )
 
 
@@ -370,29 +479,71 @@ def _alloc(li: LoopInputs):
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase, n_dof=3):
+def _cached_disturbance_table(K, n_steps, substeps, d_joint, d_amp, d_omega, d_phase, n_dof=3,
+                              random=None):  # fmt: skip
     table = disturbance_table(K, n_steps, substeps, np.frombuffer(d_joint, dtype=np.int64),
                               *(np.frombuffer(a) for a in (d_amp, d_omega, d_phase)),
                               n_dof)  # fmt: skip
+    if random is not None:  # (seed, std bytes, bandwidth): the random band-limited part
+        seed, std, bandwidth = random
+        table += random_disturbance_table(seed, np.frombuffer(std), bandwidth, K, n_steps,
+                                          substeps)  # fmt: skip
     table.flags.writeable = False
     return table
 
 
+def _random_key(li: LoopInputs):
+    rd = li.random_disturbance
+    return None if rd is None else (rd[0], np.ascontiguousarray(rd[1]).tobytes(), rd[2])
+
+
+def _random_stage_table(li: LoopInputs) -> np.ndarray | None:
+    """The random disturbance alone at the RK4 stage times (the MuJoCo loops), or None."""
+    rd = li.random_disturbance
+    if rd is None:
+        return None
+    return random_disturbance_table(rd[0], rd[1], rd[2], li.K, li.q_ref.shape[0], li.substeps)
+
+
 def stage_disturbances(li: LoopInputs) -> np.ndarray:
-    """The disturbance table of ``li`` (:func:`tdsmc.plant.disturbance_table`), cached: every run
-    with the same time grid, substeps and disturbance terms shares one read-only table."""
-    return _cached_disturbance_table(
+    """The disturbance table of ``li`` (:func:`tdsmc.plant.disturbance_table`, plus the random
+    band-limited disturbance of :func:`tdsmc.sensors.random_disturbance_table` when it is on),
+    cached: every run with the same time grid, substeps, disturbance terms (and random
+    disturbance and seed) shares one read-only table."""
+    random = _random_key(li)
+    args = (
         float(li.K), int(li.q_ref.shape[0]), int(li.substeps),
         *(np.ascontiguousarray(a).tobytes() for a in (li.d_joint.astype(np.int64), li.d_amp,
                                                        li.d_omega, li.d_phase)),
         int(li.q0.shape[0]),
     )  # fmt: skip
+    if random is None:  # the call of the paper's runs, as it was
+        return _cached_disturbance_table(*args)
+    return _cached_disturbance_table(*args, random)
+
+
+def _alloc_sensed(li: LoopInputs):
+    """The sensed loop's extra outputs: the sensor readings q, qd and the joint torque."""
+    n_steps, n = li.q_ref.shape
+    return np.zeros((n_steps, n)), np.zeros((n_steps, n)), np.zeros((n_steps, n))
 
 
 def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
     if dist is None:
         dist = stage_disturbances(li)
     out = _alloc(li)
+    sn = li.sensing
+    if sn is not None:
+        extra = _alloc_sensed(li)
+        loop = closed_loop_sensed(li.kernel, li.robot_kind)
+        code, n_valid = loop(
+            li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data,
+            li.q0, li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max,
+            li.viscous, li.coulomb, dist, li.max_q, li.max_qd, sn.q_step, sn.pos_noise,
+            sn.vel_noise, sn.finite_difference, sn.meas_delay, sn.act_delay, sn.lag_T, *out,
+            *extra,
+        )  # fmt: skip
+        return code, n_valid, out + extra
     loop = closed_loop(li.kernel, li.robot_kind)
     code, n_valid = loop(
         li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data, li.q0,
@@ -400,6 +551,57 @@ def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
         li.coulomb, dist, li.max_q, li.max_qd, *out,
     )  # fmt: skip
     return code, n_valid, out
+
+
+class _MujocoSensing:
+    """The sensor and actuator models in the MuJoCo loops (Python loops around ``mj_step``),
+    from the same compiled helpers as the closed-form loop (:mod:`tdsmc.sensors`). MuJoCo holds
+    ``qfrc_applied`` over each engine step: the lag's joint torque is its exact mean over the
+    engine step (:func:`tdsmc.sensors.lag_step_means_into`), the random disturbance is taken at
+    the start of each engine step, as the sinusoidal one is."""
+
+    def __init__(self, li: LoopInputs):
+        n_steps, n = li.q_ref.shape
+        self.li, self.sn, self.rand = li, li.sensing, _random_stage_table(li)
+        self.extra = _alloc_sensed(li) if self.sn is not None else ()
+        self.on = self.sn is not None or self.rand is not None
+        self.q_seen, self.qd_seen, self.u, self.lag = (np.empty(n), np.empty(n), np.empty(n),
+                                                       np.zeros(n))  # fmt: skip
+        self.sub = np.empty((li.substeps, n))
+
+    def measure(self, k, q, qd):
+        """What the controller sees at sample ``k`` (the true state when the sensors are off)."""
+        sn = self.sn
+        if sn is None:
+            return q, qd
+        q_m, qd_m = self.extra[0], self.extra[1]
+        measure_into(k, q, qd, self.li.K, sn.q_step, sn.pos_noise, sn.vel_noise,
+                     sn.finite_difference, q_m, qd_m)  # fmt: skip
+        delayed_into(k, sn.meas_delay, q_m, self.q_seen)
+        delayed_into(k, sn.meas_delay, qd_m, self.qd_seen)
+        return self.q_seen, self.qd_seen
+
+    def joint_torque(self, k, tau_sent):
+        """Record the joint torque at ``t_k``; ``tau_sent`` the saturated torques so far."""
+        sn = self.sn
+        if sn is None:
+            self.u[:] = tau_sent[k]
+            return
+        actuator_input_into(k, sn.act_delay, tau_sent, self.u)
+        self.extra[2][k] = self.lag if sn.lag_T > 0.0 else self.u
+
+    def substep_torques(self, k):
+        """``(substeps, n)``: the joint torque minus the random disturbance at the start of each
+        engine step of sample ``k`` (after :meth:`joint_torque`); advances the lag."""
+        li, sn = self.li, self.sn
+        if sn is not None and sn.lag_T > 0.0:
+            lag_step_means_into(self.u, self.lag, sn.lag_T, li.K / li.substeps, li.substeps,
+                                self.sub)  # fmt: skip
+        else:
+            self.sub[:] = self.u
+        if self.rand is not None:
+            self.sub -= self.rand[k, :, 0]
+        return self.sub
 
 
 def _run_mujoco(li: LoopInputs, robot_params):
@@ -415,23 +617,35 @@ def _run_mujoco(li: LoopInputs, robot_params):
     M0, h0 = np.zeros((n, n)), np.zeros(n)
     io = np.zeros((li.n_int, n))
     sample = control_sample_into_for(li.kernel, li.robot_kind)
+    ms = _MujocoSensing(li)
+    outs = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
+    h = li.K / li.substeps
     for k in range(n_steps):
         t = k * li.K
         st = _state_status(q, qd, li.max_q, li.max_qd)
         if st != 0:
-            return st, k, (out_q, out_qd, out_tc, out_ta, out_int)
-        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+            return st, k, outs
+        q_c, qd_c = ms.measure(k, q, qd)
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q_c, qd_c,
                     li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
                     tau_app, io)  # fmt: skip
         if not ok:
-            return 3, k, (out_q, out_qd, out_tc, out_ta, out_int)
+            return 3, k, outs
         out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
+        if ms.on:
+            ms.joint_torque(k, out_ta)
         if k == n_steps - 1:
             break
+        if ms.on:  # one engine step at a time, each with its own torque
+            sub = ms.substep_torques(k)
+            for j in range(li.substeps):
+                q, qd = plant.step(t + j * h, sub[j], 1, li.viscous, li.coulomb, li.d_joint,
+                                   li.d_amp, li.d_omega, li.d_phase)  # fmt: skip
+            continue
         q, qd = plant.step(t, tau_app, li.substeps, li.viscous, li.coulomb, li.d_joint, li.d_amp,
                            li.d_omega, li.d_phase)  # fmt: skip
         q, qd = q.copy(), qd.copy()
-    return 0, n_steps, (out_q, out_qd, out_tc, out_ta, out_int)
+    return 0, n_steps, outs
 
 
 def mujoco_robot_model(scenario, dt_engine: float):
@@ -515,7 +729,8 @@ def _run_mujoco_tree(li: LoopInputs, scenario):
     d.qvel[:] = li.qd0
     mujoco.mj_forward(m, d)
     out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
-    out = (out_q, out_qd, out_tc, out_ta, out_int)
+    ms = _MujocoSensing(li)
+    out = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
     n_steps, n = li.q_ref.shape
     state = li.state.copy()
     q, qd = li.q0.copy(), li.qd0.copy()
@@ -531,18 +746,22 @@ def _run_mujoco_tree(li: LoopInputs, scenario):
         st = _state_status(q, qd, li.max_q, li.max_qd)
         if st != 0:
             return st, k, out
-        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q, qd,
+        q_c, qd_c = ms.measure(k, q, qd)
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q_c, qd_c,
                     li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
                     tau_app, io)  # fmt: skip
         if not ok:
             return 3, k, out
         out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
+        if ms.on:
+            ms.joint_torque(k, out_ta)
         if k == n_steps - 1:
             break
+        sub = ms.substep_torques(k) if ms.on else None
         for j in range(li.substeps):
             tau_F = friction(d.qvel, li.viscous, li.coulomb)
             tau_d = disturbance(t + j * h, n, dj, li.d_amp, li.d_omega, li.d_phase)
-            np.subtract(tau_app, tau_d, out=qfrc)
+            np.subtract(tau_app if sub is None else sub[j], tau_d, out=qfrc)
             qfrc -= tau_F
             mujoco.mj_step(m, d)
         q, qd = d.qpos.copy(), d.qvel.copy()
@@ -748,8 +967,18 @@ def simulate_many(jobs, n_workers: int | None = None) -> list[Result]:
 
 def _make_result(scenario, ctrl, plant, li, ref, code, n_valid, out, wall,
                  scenario_toml=None) -> Result:  # fmt: skip
-    out_q, out_qd, out_tc, out_ta, out_int = out
+    out_q, out_qd, out_tc, out_ta, out_int = out[:5]
     sl = slice(0, n_valid)
+    sensed = {}
+    sn = li.sensing
+    if sn is not None and len(out) > 5:
+        q_m, qd_m, tau_j = out[5:]
+        if sn.sensors_on:  # what the controller saw: the reading of sample max(k - d, 0)
+            seen = np.maximum(np.arange(n_valid) - sn.meas_delay, 0)
+            sensed["q_measured"] = q_m[seen]
+            sensed["qd_measured"] = qd_m[seen]
+        if sn.actuator_on:
+            sensed["tau_joint"] = tau_j[sl]
     status = STATUS[code]
     t_grid = ref.t
     t_stop = None
@@ -772,5 +1001,5 @@ def _make_result(scenario, ctrl, plant, li, ref, code, n_valid, out, wall,
         t_stop=t_stop, controller=ctrl.name, controller_params=ctrl.table(), plant=plant,
         scenario_toml=scenario.to_toml() if scenario_toml is None else scenario_toml,
         wall_time_s=wall,
-        meta={"substeps": li.substeps, "seed": scenario.seed},
+        meta={"substeps": li.substeps, "seed": scenario.seed}, **sensed,
     )  # fmt: skip
