@@ -131,17 +131,19 @@ def test_finite_difference_velocity_of_the_quantised_noisy_position():
     assert np.array_equal(qm, np.floor(noisy / step + 0.5) * step)
 
 
-def test_measurement_delay_is_the_shifted_sequence_and_the_controller_uses_it():
+@pytest.mark.parametrize("controller", ["proposed", "ntsmc"])
+def test_measurement_delay_is_the_shifted_sequence_and_the_controller_uses_it(controller):
+    """(ntsmc: a model-based law, whose nominal model must be evaluated at what it sees.)"""
     d, sig = 3, 1e-4
     sc = _short(sensors__position_noise_std_rad=sig, sensors__delay_samples=d, seed=5)
-    r = simulate(sc, "proposed")
+    r = simulate(sc, controller)
     N = len(r.t)
     reading = r.q + _z(5, "position_noise", N) * sig  # the sensor's reading of each sample
     assert np.allclose(r.q_measured[d:], reading[:-d], rtol=0, atol=1e-15)
     assert np.allclose(r.q_measured[:d], reading[0], rtol=0, atol=1e-15)  # held before
     assert np.array_equal(r.qd_measured[d:], r.qd[:-d])
     # the controller's torque is its law of what it saw: replay the law on the recorded inputs
-    li = _sim.prepare(sc, _sim.controller_for(sc, "proposed"))
+    li = _sim.prepare(sc, _sim.controller_for(sc, controller))
     state = li.state.copy()
     n = 3
     tau_cmd, tau_app, io = np.empty(n), np.empty(n), np.zeros((li.n_int, n))
