@@ -9,7 +9,9 @@ At each sample ``t_k = k K`` (``k = 0 .. n-1``):
 4. the plant (eq. 25 with friction and disturbance) advances by ``substeps`` RK4 steps.
 
 The loop is written once (:func:`_closed_loop`) and compiled per controller kernel and robot
-kind (:func:`closed_loop`); the MuJoCo plant runs the same compiled controller sample
+kind (:func:`closed_loop`); with sensor or actuator models on (``[sensors]``, ``[actuator]``;
+docs/sensors.md) its variant :func:`_closed_loop_sensed` runs instead, so that the paper's run
+keeps its code and its bits; the MuJoCo plant runs the same compiled controller sample
 (:func:`control_sample_into_for`) from a Python loop around ``mj_step``. :func:`simulate_many` runs many closed loops on all cores.
 See docs/performance.md for what the compiled loop costs and why it is written as it is.
 """
