@@ -429,9 +429,11 @@ def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path."
     """Validate a scenario without running it: every check a run makes before it starts
     (fields, reference path, initial state, memory), all problems at once; print the TDE
     condition of the proposed controller's J_bar (the worst ||I - M(q)^-1 J_bar|| along the
-    reference, < 1 needed) and where."""
+    reference, < 1 needed) and where, and for a Cartesian path the worst point of each of its
+    checks (IK residual, joint position and velocity limits, distance to singularity)."""
     from .controllers import ControllerError
     from .gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
+    from .reference import path_checks
     from .scenario import ScenarioError, preflight
     from .sim import controller_for
 
@@ -439,9 +441,14 @@ def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path."
         pf = preflight(scenario)
         ctrl = controller_for(pf.scenario, "proposed")
         t, Ms = mass_along_reference(pf.scenario, pf.reference)
+        checks = path_checks(pf.scenario, pf.reference)
     except (ScenarioError, ControllerError) as e:
         _fail(str(e))
     typer.echo(f"{scenario}: valid ({pf.summary()})")
+    if checks is not None:
+        typer.echo("Cartesian path, worst point of each check:")
+        for line in checks.lines():
+            typer.echo(f"  {line}")
     worst, k = tde_condition(Ms, ctrl.J_bar)
     q = pf.reference.q[k * REFERENCE_STRIDE]
     typer.echo(

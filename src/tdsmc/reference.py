@@ -1,6 +1,14 @@
 """The desired trajectory: the scenario's Cartesian path and its joint-space image, or a
 joint-space task (any robot).
 
+**Cartesian path of any other robot** (``[reference]`` with ``[robot] model = "panda"``, a URDF
+...): the same ellipse ``x(t)`` of the end-effector frame's origin (``[robot] end_effector``,
+default the robot's tool frame), in the robot's base frame, mapped to joint space by the
+numerical IK of :mod:`tdsmc.robots.ik` (the posture nearest the rest posture, exact ``qd`` and
+``qdd``), then checked before anything runs: reachable at every sample, inside the joint
+position and velocity limits, away from singularities (:func:`path_checks`, every problem at
+once). :func:`default_cartesian_task` places the paper's ellipse for a robot.
+
 **Joint-space task** (``[joint_reference]``, the default of every robot but the FARA AT2):
 ``q_i = center_i + amplitude_i sin(omega_i t + phase_i)``, ``qd``, ``qdd`` its analytic
 derivatives (:func:`joint_path`); :func:`default_joint_task` chooses one inside a robot's limits
@@ -37,14 +45,17 @@ from .scenario import JointReferenceSection, ReferenceSection, Scenario, Scenari
 
 __all__ = [
     "SINGULAR_DET_TOL",
+    "PathChecks",
     "Reference",
     "ReferencePathError",
     "cartesian_path",
     "check_joint_task",
+    "default_cartesian_task",
     "default_joint_task",
     "initial_state",
     "joint_path",
     "make_reference",
+    "path_checks",
     "robot_defaults",
 ]
 
@@ -64,11 +75,13 @@ _PAPER_SAMPLE_TIME = 0.001  # a path too fast even at the paper's sampling: blam
 class ReferencePathError(ScenarioError):
     """The scenario's reference cannot be followed: out of reach, through a singularity, not
     continuous at the sampling time, or with non-finite derivatives. ``problem`` is the one
-    message line (``<field>: ...``); ``kind``, ``t`` (s) and ``x`` (m) locate the first failure.
+    message line (``<field>: ...``); ``kind``, ``t`` (s) and ``x`` (m) locate the first failure;
+    ``more`` holds the other problems of the same path (``problems`` has them all).
     """
 
-    def __init__(self, problem: str, kind: str, t: float, x: list[float]) -> None:
-        super().__init__([problem])
+    def __init__(self, problem: str, kind: str, t: float, x: list[float],
+                 more: tuple[str, ...] = ()) -> None:  # fmt: skip
+        super().__init__([problem, *more])
         self.problem = problem
         self.kind = kind
         self.t = t
@@ -81,7 +94,9 @@ class Reference:
 
     ``t`` has shape (n,); ``x, xd, xdd`` (Cartesian tool point, m) have shape (n, 3) for a
     Cartesian path and (n, 0) for a joint-space task; ``q, qd, qdd`` (joints, rad) have shape
-    (n, n_dof), row k at time ``t[k]``.
+    (n, n_dof), row k at time ``t[k]``. ``ik``: the :class:`~tdsmc.robots.ik.IKPath` of a
+    Cartesian path mapped by numerical IK (None for the FARA AT2's closed form and for a
+    joint-space task).
     """
 
     t: np.ndarray
@@ -91,6 +106,7 @@ class Reference:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    ik: object = None
 
     def __post_init__(self) -> None:
         n = self.t.shape[0]
@@ -302,6 +318,289 @@ def _cached(time_key, spec: ReferenceSection, robot_key, elbow: int) -> Referenc
     return Reference(t=t, x=x, xd=xd, xdd=xdd, q=q, qd=qd, qdd=qdd)
 
 
+# ------------------------------------------------------------- Cartesian path of any other robot
+
+
+_CLOSED_FORM = "FARA AT2 closed form"
+
+
+@dataclass(frozen=True)
+class PathChecks:
+    """The worst point of each check of a Cartesian path (:func:`path_checks`), pass or fail.
+
+    ``residual_m`` the largest ``||fk(q_k) - x_k||`` (m) at ``residual_t``; ``limit_*`` the
+    joint nearest its position limits (``limit_margin`` = distance to the nearer limit, rad or
+    m, negative outside; None when the robot gives no position limits); ``speed_*`` the joint
+    with the largest ``|qd| / velocity limit`` (None without velocity limits); ``sigma_*`` the
+    smallest singular value of the position Jacobian (m/rad) and where; ``threshold`` is
+    :data:`tdsmc.robots.ik.SINGULAR_SIGMA_MIN`. Times in s, points in m.
+    """
+
+    frame: str
+    solver: str
+    residual_m: float
+    residual_t: float
+    limit_margin: float | None
+    limit_joint: str | None
+    limit_t: float | None
+    limit_q: float | None
+    limit_bound: float | None
+    speed_ratio: float | None
+    speed_joint: str | None
+    speed_t: float | None
+    speed_qd: float | None
+    speed_limit: float | None
+    sigma_min: float
+    sigma_t: float
+    sigma_x: tuple[float, ...]
+    threshold: float
+
+    def lines(self) -> list[str]:
+        """Human-readable lines, one per check (``tdsmc check``)."""
+        from .robots.ik import FAIL_TOL
+
+        out = [
+            f"IK ({self.solver}, frame {self.frame}): worst residual ||fk(q) - x|| = "
+            f"{self.residual_m:.3g} m at t = {self.residual_t:.6g} s (<= {FAIL_TOL:g} needed)"
+        ]
+        if self.limit_margin is None:
+            out.append("joint position limits: none given")
+        else:
+            out.append(
+                f"joint position limits: smallest margin {self.limit_margin:.4g} (>= 0 needed), "
+                f"joint {self.limit_joint} at t = {self.limit_t:.6g} s (q = {self.limit_q:.6g}, "
+                f"limit {self.limit_bound:.6g})"
+            )
+        if self.speed_ratio is None:
+            out.append("joint velocity limits: none given")
+        else:
+            out.append(
+                f"joint velocity limits: largest |qd| / limit = {self.speed_ratio:.4g} (<= 1 "
+                f"needed), joint {self.speed_joint} at t = {self.speed_t:.6g} s (|qd| = "
+                f"{self.speed_qd:.4g}, limit {self.speed_limit:.4g})"
+            )
+        need = (f"the closed form refuses |det Jv| <= {SINGULAR_DET_TOL:g} m^3"
+                if self.solver == _CLOSED_FORM else f">= {self.threshold:g} needed")  # fmt: skip
+        out.append(
+            f"singularity: smallest sigma_min(Jv) = {self.sigma_min:.4g} m/rad ({need}) at "
+            f"t = {self.sigma_t:.6g} s, x = {_fmt_pt(self.sigma_x)} m"
+        )
+        return out
+
+
+def _worst_limits(robot, t, q, qd):
+    """``(margin, joint, t, q, bound)`` nearest the position limits and ``(ratio, joint, t, qd,
+    limit)`` of the largest speed ratio, over the rows of ``q``, ``qd`` (None where the robot
+    gives no such limits)."""
+    names = robot.joint_names
+    lo = np.asarray(robot.position_lower, dtype=np.float64)
+    hi = np.asarray(robot.position_upper, dtype=np.float64)
+    vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
+    pos = spd = None
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    if bounded.any() and q.shape[0]:
+        m_lo = np.where(bounded, q - np.where(bounded, lo, 0.0), np.inf)
+        m_hi = np.where(bounded, np.where(bounded, hi, 0.0) - q, np.inf)
+        margin = np.minimum(m_lo, m_hi)
+        k, j = np.unravel_index(int(np.argmin(margin)), margin.shape)
+        bound = lo[j] if m_lo[k, j] <= m_hi[k, j] else hi[j]
+        pos = (float(margin[k, j]), names[j], float(t[k]), float(q[k, j]), float(bound))
+    limited = np.isfinite(vmax) & (vmax > 0)
+    if limited.any() and qd.shape[0]:
+        ratio = np.where(limited, np.abs(qd) / np.where(limited, vmax, 1.0), -np.inf)
+        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        spd = (float(ratio[k, j]), names[j], float(t[k]), float(abs(qd[k, j])), float(vmax[j]))
+    return pos, spd
+
+
+def _checks(robot, frame, solver, t, x, q, qd, residual, sigma) -> PathChecks:
+    from .robots.ik import SINGULAR_SIGMA_MIN
+
+    pos, spd = _worst_limits(robot, t, q, qd)
+    kr = int(np.argmax(residual))
+    ks = int(np.argmin(sigma))
+    p = pos or (None,) * 5
+    v = spd or (None,) * 5
+    return PathChecks(
+        frame=frame, solver=solver, residual_m=float(residual[kr]), residual_t=float(t[kr]),
+        limit_margin=p[0], limit_joint=p[1], limit_t=p[2], limit_q=p[3], limit_bound=p[4],
+        speed_ratio=v[0], speed_joint=v[1], speed_t=v[2], speed_qd=v[3], speed_limit=v[4],
+        sigma_min=float(sigma[ks]), sigma_t=float(t[ks]), sigma_x=tuple(_pt(x[ks])),
+        threshold=SINGULAR_SIGMA_MIN,
+    )  # fmt: skip
+
+
+def path_checks(scenario: Scenario, reference: Reference | None = None) -> PathChecks | None:
+    """The worst point of each check of the scenario's Cartesian path (None for a joint-space
+    task): the IK residual, the joint position and velocity limits, the distance to singularity.
+    For a numerical-IK path these are the checks :func:`make_reference` applied; for the FARA
+    AT2's closed form they are evaluated here (its own refusal rules are
+    :data:`SINGULAR_DET_TOL` and continuity; the paper gives no joint limits)."""
+    ref = make_reference(scenario) if reference is None else reference
+    if ref.x.shape[1] == 0:
+        return None
+    if ref.ik is not None:
+        path = ref.ik
+        robot = scenario.robot_info()
+        return _checks(robot, path.frame, "numerical, damped least squares", ref.t, ref.x,
+                       ref.q, ref.qd, path.residual_m, path.sigma_min)  # fmt: skip
+    fara = scenario.robot_model()
+    rp = fara.rp
+    residual = np.empty(ref.n_samples)
+    sigma = np.empty(ref.n_samples)
+    for k in range(ref.n_samples):
+        q = np.ascontiguousarray(ref.q[k])
+        residual[k] = np.linalg.norm(_fara.fk(q, rp) - ref.x[k])
+        sigma[k] = np.linalg.svd(_fara.jacobian(q, rp)[:3], compute_uv=False)[-1]
+    robot = scenario.robot_info()
+    return _checks(robot, "tool", _CLOSED_FORM, ref.t, ref.x, ref.q, ref.qd,
+                   residual, sigma)  # fmt: skip
+
+
+def _ik_problems(path, robot, spec: ReferenceSection, t, x) -> list[tuple[str, str, int]]:
+    """``(message, kind, sample)`` of every problem of an IK path, the first failure first."""
+    from .robots import ik
+
+    out: list[tuple[str, str, int]] = []
+    n = path.n_solved
+    name = robot.name
+    if path.status != "ok":
+        k = path.fail_index
+        xk = x[k]
+        if path.status == "not_converged" and not path.residual_m[k] <= ik.FAIL_TOL:
+            _, off_res = ik.solve_point(robot, spec.offset_m, frame=path.frame)
+            field = "reference.offset_m" if not off_res <= ik.FAIL_TOL else "reference.amplitude_m"
+            value = list(spec.offset_m if field.endswith("offset_m") else spec.amplitude_m)
+            origin, radius = ik.reach(robot, path.frame)
+            dist = float(np.linalg.norm(xk - origin))
+            where = "beyond" if dist > radius else "within"
+            text = (
+                f"the path leaves the workspace of {name} at t = {t[k]:.6g} s (sample {k}): "
+                f"x = {_fmt_pt(xk)} m is not reached by the IK (residual "
+                f"{path.residual_m[k]:.3g} m after {path.iterations[k]} iterations); it is "
+                f"{dist:.4g} m from the first joint (at {_fmt_pt(origin)} m), {where} the arm's "
+                f"reach of at most {radius:.4g} m; expected a path inside the workspace"
+            )
+            out.append((f"{field}: got {value!r}; {text}", "out_of_reach", k))
+        elif path.status == "not_converged":
+            out.append((
+                f"reference: got {_show_ref(spec)}; the IK's redundancy resolution does not "
+                f"converge at t = {t[k]:.6g} s (sample {k}, x = {_fmt_pt(xk)} m): "
+                f"||N (r - q)|| = {path.null_residual[k]:.3g} after {path.iterations[k]} "
+                "iterations; expected a path the nearest posture to the rest posture follows",
+                "not_converged", k))  # fmt: skip
+        elif path.status == "kkt_singular":
+            out.append((
+                f"reference: got {_show_ref(spec)}; the path reaches a singularity of the IK at "
+                f"t = {t[k]:.6g} s (sample {k}, x = {_fmt_pt(xk)} m): sigma_min(Jv) = "
+                f"{path.sigma_min[k]:.3g} m/rad, or the posture nearest the rest posture stops "
+                "being unique there; expected a path away from singularities",
+                "singular", k))  # fmt: skip
+        else:  # jump
+            K = float(t[k] - t[k - 1])
+            phase_step = max(spec.omega_rad_s) * K
+            text = (
+                f"between t = {t[k - 1]:.6g} s and t = {t[k]:.6g} s (samples {k - 1}, {k}, "
+                f"x = {_fmt_pt(xk)} m) the joint path jumps, inconsistent with its velocity"
+            )
+            if phase_step >= _COARSE_PHASE_STEP:
+                out.append((
+                    f"time.sample_time_s: got {K!r}; the sampling time is too coarse for the "
+                    f"path: {text} (max omega * sample time = {phase_step:.3g} rad per "
+                    f"sample); expected omega * sample time < {_COARSE_PHASE_STEP:g} rad",
+                    "jump", k))  # fmt: skip
+            else:
+                out.append((
+                    f"reference: got {_show_ref(spec)}; {text}: the IK changes branch near a "
+                    "singularity; expected a path away from singularities", "jump", k))  # fmt: skip
+    q, qd = path.q[:n], path.qd[:n]
+    pos, spd = _worst_limits(robot, t[:n], q, qd)
+    if pos is not None and pos[0] < 0.0:
+        margin, joint, tk, qv, bound = pos
+        k = int(np.searchsorted(t, tk))
+        out.append((
+            f"reference: got {_show_ref(spec)}; the joint path leaves joint {joint}'s position "
+            f"limit {bound:.6g} at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): q = {qv:.6g}, "
+            f"{-margin:.4g} beyond it (the worst point); expected a path whose IK solution "
+            f"stays inside every joint's limits", "joint_limit", k))  # fmt: skip
+    if spd is not None and spd[0] > 1.0:
+        _, joint, tk, v, vmax = spd
+        k = int(np.searchsorted(t, tk))
+        out.append((
+            f"reference.omega_rad_s: got {list(spec.omega_rad_s)!r}; the joint path exceeds "
+            f"joint {joint}'s velocity limit at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): |qd| = "
+            f"{v:.4g} > {vmax:.4g} (the worst point); expected a slower path (smaller omega or "
+            "amplitude) or one farther from singularities", "velocity_limit", k))  # fmt: skip
+    if n:
+        ks = int(np.argmin(path.sigma_min[:n]))
+        if path.sigma_min[ks] < ik.SINGULAR_SIGMA_MIN:
+            out.append((
+                f"reference: got {_show_ref(spec)}; the path comes too close to a singularity at "
+                f"t = {t[ks]:.6g} s, x = {_fmt_pt(x[ks])} m: the smallest singular value of the "
+                f"position Jacobian is {path.sigma_min[ks]:.3g} m/rad < {ik.SINGULAR_SIGMA_MIN:g} "
+                "(tdsmc.robots.ik.SINGULAR_SIGMA_MIN; the worst point); expected a path away "
+                "from singularities", "singular", ks))  # fmt: skip
+    return out
+
+
+def _show_ref(spec: ReferenceSection) -> str:
+    return f"offset_m = {list(spec.offset_m)!r}, amplitude_m = {list(spec.amplitude_m)!r}"
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_ik(time_key, spec: ReferenceSection, section, stamp: int) -> Reference:
+    from .robots import ik
+    from .scenario import _load_robot_cached
+
+    duration, sample_time, n_steps = time_key
+    robot = _load_robot_cached(section, stamp)
+    t = np.arange(n_steps, dtype=np.float64) * sample_time
+    with np.errstate(over="ignore", invalid="ignore"):  # overflows are reported below
+        x, xd, xdd = (np.ascontiguousarray(a) for a in cartesian_path(t, spec))
+    for name, arr in (("x", x), ("xd", xd), ("xdd", xdd)):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ReferencePathError(
+                f"reference.amplitude_m: got {list(spec.amplitude_m)}; the path's "
+                f"{ {'x': 'position', 'xd': 'velocity', 'xdd': 'acceleration'}[name]} overflows "
+                f"at t = {t[k]:.6g} s (amplitude * omega^i too large for float64); expected a "
+                "path with finite position, velocity and acceleration",
+                "nonfinite", float(t[k]), [math.nan] * 3,
+            )  # fmt: skip
+    path = ik.solve_path(robot, t, x, xd, xdd)
+    problems = _ik_problems(path, robot, spec, t, x)
+    if problems:
+        first, kind, k = problems[0]
+        raise ReferencePathError(first, kind, float(t[k]), _pt(x[k]),
+                                 tuple(p[0] for p in problems[1:]))  # fmt: skip
+    return Reference(t=t, x=x, xd=xd, xdd=xdd, q=np.array(path.q), qd=np.array(path.qd),
+                     qdd=np.array(path.qdd), ik=path)  # fmt: skip
+
+
+def default_cartesian_task(robot) -> dict:
+    """The default Cartesian task of ``robot`` (a :func:`tdsmc.load_robot` robot), as a
+    ``[reference]`` table: the paper's ellipse (section 4: amplitudes 0.02, 0.1, 0.1 m,
+    frequencies 1, 1, 0.5 rad/s, phases 0, 0, pi/2) in the robot's base frame, placed so that it
+    starts, at t = 0, at the end-effector point of the robot's rest posture
+    (:func:`tdsmc.robots.ik.rest_posture`, the documented home posture of a bundled arm):
+    ``offset = fk(rest) - amplitude * sin(phase)``, rounded to the micrometre. The joint path then
+    starts at the rest posture and the ellipse spans 0.2 m below it and 0.1 m to each side."""
+    from .robots import ik
+
+    paper = ReferenceSection()
+    amp = np.asarray(paper.amplitude_m, dtype=np.float64)
+    ph = np.asarray(paper.phase_rad, dtype=np.float64)
+    x0 = robot.fk(ik.rest_posture(robot))
+    offset = x0 - amp * np.sin(ph)
+    return {
+        "offset_m": [round(float(v), 6) + 0.0 for v in offset],
+        "amplitude_m": list(paper.amplitude_m),
+        "omega_rad_s": list(paper.omega_rad_s),
+        "phase_rad": list(paper.phase_rad),
+    }
+
+
 def joint_path(t: np.ndarray | float, spec: JointReferenceSection):
     """``q_i = center_i + amplitude_i sin(omega_i t + phase_i)`` and its first two derivatives;
     ``t`` of shape (n,) gives arrays of shape (n, n_dof)."""
@@ -337,6 +636,11 @@ def make_reference(scenario: Scenario) -> Reference:
     time_key = (scenario.time.duration_s, scenario.time.sample_time_s, scenario.n_steps)
     if scenario.joint_reference is not None:
         return _cached_joint(time_key, scenario.joint_reference)
+    if scenario.robot.model != "fara_at2":
+        from .scenario import _file_stamp
+
+        sec = scenario.robot
+        return _cached_ik(time_key, scenario.reference, sec, _file_stamp(sec.urdf or sec.mjcf))
     robot = scenario.robot_model()
     return _cached(time_key, scenario.reference, tuple(robot.rp.tolist()), robot.elbow)
 

@@ -279,6 +279,9 @@ class RobotSection(_Model):
     ``model`` names a bundled robot (``fara_at2``, ``panda``, ``ur5``); ``urdf`` / ``mjcf`` is a
     path to a file (relative paths in a scenario file are relative to that file).
     ``locked_joints`` removes joints from the model, each locked at 0 (clipped into its limits).
+    ``end_effector`` names the frame whose origin follows a Cartesian ``[reference]`` (and
+    carries the ``[uncertainty]`` payload): default the bundled robot's tool frame
+    (``panda_hand_tcp``, ``tool0``, the FARA AT2's ``tool``), else the file's last frame.
     """
 
     model: Annotated[str | None, _Expect("a bundled robot name")] = "fara_at2"
@@ -290,6 +293,7 @@ class RobotSection(_Model):
         _Expect("a list of joint names"),
     ] = ()
     elbow: Annotated[Literal[-1, 1], _Expect("-1 or 1")] = -1
+    end_effector: Annotated[str | None, Field(min_length=1), _Expect("a frame name")] = None
 
     @model_validator(mode="before")
     @classmethod
@@ -528,6 +532,14 @@ class Scenario(_Model):
         except Exception:  # noqa: BLE001 - reported by the field validators / _check below
             return data
         out = dict(data)
+        cartesian = out.get("reference") is not None and "joint_reference" not in out
+        if cartesian:  # a Cartesian [reference] of this robot (numerical IK)
+            defaults["name"] = f"{defaults['name'].removesuffix('_task')}_cartesian"
+            defaults["description"] = (
+                f"{RobotSection.model_validate(robot).display_name} tracking a Cartesian path "
+                "of its end-effector ([reference], numerical IK: tdsmc.robots.ik); the other "
+                "fields the robot's defaults (tdsmc.reference.robot_defaults)."
+            )
         for sec, fields in defaults.items():
             if sec in ("name", "description"):
                 out.setdefault(sec, fields)
@@ -562,10 +574,16 @@ class Scenario(_Model):
         model = self.robot.display_name
         closed_form = self.robot.model in ROBOT_N_DOF and not self.robot.locked_joints
         robot = None  # the paper's robot is not loaded to validate its scenario
+        if closed_form and self.robot.end_effector not in (None, "tool"):
+            problems.append((("robot", "end_effector"), self.robot.end_effector,
+                             "'tool' for fara_at2 (its closed-form inverse kinematics)"))  # fmt: skip
         if not closed_form or self.joint_reference is not None:
             try:
                 robot = self.robot_info()
             except ValueError as exc:
+                if self.robot.end_effector is not None and str(exc).startswith("ee_frame"):
+                    return [(("robot", "end_effector"), self.robot.end_effector,
+                             f"a frame of {model}: {str(exc).partition('; expected ')[2]}")]  # fmt: skip
                 key = next(k for k in ("model", "urdf", "mjcf") if getattr(self.robot, k))
                 return [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
         if not closed_form:  # the closed form's per-joint fields: _cross_problems
@@ -593,16 +611,20 @@ class Scenario(_Model):
                     "exactly one of [reference] (a Cartesian path) and [joint_reference]",
                 )
             )
-        elif self.reference is not None and self.robot.model != "fara_at2":
-            problems.append(
-                (
-                    ("reference",),
-                    self.reference,
-                    f"[joint_reference] for {model} (a Cartesian [reference] path needs the "
-                    "FARA AT2's inverse kinematics; numerical IK for other robots is not "
-                    "implemented yet)",
-                )
-            )
+        elif self.reference is not None and not closed_form:
+            from .robots.ik import chain
+
+            try:
+                n_move = int(chain(robot).on_chain.sum())
+            except ValueError as exc:  # a frame fixed to the base
+                n_move = None
+                problems.append((("robot", "end_effector"), robot.ee_frame, f"a frame moved by "
+                                 f"the arm's joints ({exc})"))  # fmt: skip
+            if n_move is not None and n_move < 3:
+                problems.append((("reference",), self.reference, (
+                    f"[joint_reference] for {model} (a Cartesian [reference] moves the end "
+                    f"effector's point in 3-D: it needs at least 3 joints moving frame "
+                    f"{robot.ee_frame!r}, which has {n_move})")))  # fmt: skip
         if self.joint_reference is not None:
             from .reference import check_joint_task
 
@@ -807,7 +829,8 @@ def _load_robot_cached(section: RobotSection, stamp: int):
     from .robots.loader import RobotError, load_robot
 
     try:
-        return load_robot(section.source, locked_joints=section.locked_joints)
+        return load_robot(section.source, locked_joints=section.locked_joints,
+                          ee_frame=section.end_effector)  # fmt: skip
     except RobotError as exc:
         raise ValueError(str(exc)) from None
 
@@ -1432,8 +1455,8 @@ def _fmt_bytes(n: float) -> str:
 def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | None = None,
                n_internals: int | None = None) -> dict[str, int]:  # fmt: skip
     """Estimated bytes one run allocates, by part: ``outputs`` (q, qd, tau_cmd, tau_applied and
-    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t and six
-    ``(n_steps, 3)`` arrays) and ``disturbance_table`` (closed-form plant only: 9 float64 per
+    the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t, x, xd, xdd
+    ``(n_steps, 3)`` and q, qd, qdd ``(n_steps, n_dof)``) and ``disturbance_table`` (closed-form plant only: 9 float64 per
     RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
     any shipped controller records, so that the estimate does not depend on the controller."""
 
@@ -1443,7 +1466,7 @@ def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | N
         n_internals = _max_internals()
     parts = {
         "outputs": 8 * n_steps * n * (4 + max(n_internals, 1)),
-        "reference": 8 * n_steps * (1 + 6 * 3),
+        "reference": 8 * n_steps * (1 + 9 + 3 * n),
         "disturbance_table": 8 * 9 * max(n_steps - 1, 0) * sub if plant == "closed-form" else 0,
     }
     return parts
@@ -1562,7 +1585,7 @@ def _reference_problems(sc: Scenario, problems: list[str]):
     try:
         return make_reference(sc)
     except ReferencePathError as exc:
-        problems.append(exc.problem)
+        problems.extend(exc.problems)
         return None
 
 
