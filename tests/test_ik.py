@@ -171,9 +171,11 @@ def test_singular_rest_posture_is_restarted(tmp_path):
     p = tmp_path / "arm4.urdf"
     p.write_text(arm_urdf(4))
     robot = tdsmc.load_robot(str(p))
-    q, res = ik.solve_point(robot, [0.5, 0.0, 0.6])
+    # from the rest posture the error (0, 0.3, -0.4) is orthogonal to every Jacobian column
+    # (all along x there): the step is zero, only a restart gets away
+    q, res = ik.solve_point(robot, [0.0, 0.3, 0.9])
     assert res <= ik.FAIL_TOL
-    assert np.linalg.norm(robot.fk(q) - [0.5, 0.0, 0.6]) < 1e-11
+    assert np.linalg.norm(robot.fk(q) - [0.0, 0.3, 0.9]) < 1e-11
 
 
 def test_solve_path_checks_its_arguments(panda):
