@@ -1456,8 +1456,8 @@ def run_memory(scenario: Scenario, plant: str = "closed-form", substeps: int | N
                n_internals: int | None = None) -> dict[str, int]:  # fmt: skip
     """Estimated bytes one run allocates, by part: ``outputs`` (q, qd, tau_cmd, tau_applied and
     the controller internals, ``(n_steps, n_dof)`` float64 each), ``reference`` (t, x, xd, xdd
-    ``(n_steps, 3)`` and q, qd, qdd ``(n_steps, n_dof)``) and ``disturbance_table`` (closed-form plant only: 9 float64 per
-    RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
+    ``(n_steps, 3)`` and q, qd, qdd ``(n_steps, n_dof)``) and ``disturbance_table``
+    (closed-form plant only: 9 float64 per RK4 substep, :func:`tdsmc.plant.disturbance_table`). ``n_internals`` defaults to the most
     any shipped controller records, so that the estimate does not depend on the controller."""
 
     n, n_steps = scenario.n_dof, scenario.n_steps
