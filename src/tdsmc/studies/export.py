@@ -59,14 +59,16 @@ def export_parquet(directory, path) -> int:
 
 
 def rerun_scenario(directory, run_id: str) -> tuple[Scenario, str, dict | None]:
-    """The exact scenario and controller of run ``run_id`` of a study folder, and its stored
-    result (None if it has none yet)."""
+    """The exact scenario and controller (its name, or its parameters when the study set some of
+    its fields) of run ``run_id`` of a study folder, and its stored result (None if it has
+    none yet)."""
     with Store(directory, create=False) as st:
         info = st.info()
         if info is None:
             raise StudyError([f"DIR: got {str(directory)!r}; its study.db holds no study"])
         row = st.con.execute(
-            "SELECT condition, controller, seed, factors FROM planned WHERE run_id = ?", (run_id,)
+            "SELECT condition, controller, seed, factors, controller_params FROM planned "
+            "WHERE run_id = ?", (run_id,)
         ).fetchone()
         if row is None:
             import difflib
@@ -81,7 +83,12 @@ def rerun_scenario(directory, run_id: str) -> tuple[Scenario, str, dict | None]:
 
     base = Scenario.from_toml(info["base_scenario_toml"])
     cond = Condition(row[0], row[2], json.loads(row[3]))
-    return condition_scenario(base, cond), row[1], stored
+    controller = row[1]
+    if row[4] is not None:  # the study set some of this controller's fields
+        from ..controllers import controller_class
+
+        controller = controller_class(controller)(**json.loads(row[4]))
+    return condition_scenario(base, cond), controller, stored
 
 
 def compare_metrics(metrics: dict, stored: dict, peak_torque=None) -> list[str]:

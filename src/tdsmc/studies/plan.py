@@ -1,7 +1,10 @@
 """The plan of a study: its conditions (sampled factor values and a seed each) and its runs.
 
 Paired design: every controller meets exactly the same conditions; a run is
-``(condition index, controller)`` with the id ``c{condition:05d}-{controller}``.
+``(condition index, controller)`` with the id ``c{condition:05d}-{controller}``. A controller
+factor (``controllers.<name>.<field>``) is part of the condition too, but applies to that
+controller's runs only: the other controllers of the condition run with their own parameters,
+on the same scenario and seed.
 
 Randomness (``numpy.random.SeedSequence``): condition ``i`` of a study with seed ``s`` has the
 seed sequence ``SeedSequence([s, i])``. Its first 63 bits are the condition's ``seed`` (set as
@@ -15,15 +18,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..scenario import Scenario, ScenarioError, _show, preflight
-from .spec import Study, StudyError
+from .spec import Study, StudyError, apply_controller_fields, split_values
 
-__all__ = ["Condition", "Plan", "PlannedRun", "make_plan", "run_id"]
+__all__ = ["Condition", "Plan", "PlannedRun", "controller_params", "make_plan", "run_id"]
 
 
 def run_id(condition: int, controller: str) -> str:
@@ -44,6 +47,7 @@ class PlannedRun:
     condition: int
     controller: str
     seed: int
+    #: the factor values that apply to this run: every scenario factor and this controller's
     values: dict[str, Any]
 
 
@@ -52,9 +56,16 @@ class Plan:
     conditions: list[Condition]
     runs: list[PlannedRun]
     scenarios: list[Scenario]  # one per condition
+    #: run id -> its controller's parameters, for runs whose controller fields the study sets
+    #: (the others run with the controller's name: its default gains for the robot)
+    controller_params: dict[str, Any] = field(default_factory=dict)
 
     def scenario_of(self, run: PlannedRun) -> Scenario:
         return self.scenarios[run.condition]
+
+    def controller_of(self, run: PlannedRun):
+        """The controller of ``run``: a parameter object, or its name (default gains)."""
+        return self.controller_params.get(run.run_id, run.controller)
 
 
 def _seed_sequence(study_seed: int, index: int) -> np.random.SeedSequence:
@@ -102,8 +113,32 @@ def conditions(study: Study) -> list[Condition]:
 
 
 def condition_scenario(base: Scenario, cond: Condition) -> Scenario:
-    """The scenario of one condition: the base with the factor values and the seed set."""
-    return base.with_overrides({**cond.values, "seed": cond.seed})
+    """The scenario of one condition: the base with the scenario factors' values and the seed
+    set (controller factors do not change the scenario)."""
+    return base.with_overrides({**split_values(cond.values)[0], "seed": cond.seed})
+
+
+def run_values(values: dict[str, Any], controller: str) -> dict[str, Any]:
+    """The factor values of a condition that apply to ``controller``'s run: the scenario
+    factors and that controller's own fields."""
+    prefix = f"controllers.{controller}."
+    return {k: v for k, v in values.items()
+            if not k.startswith("controllers.") or k.startswith(prefix)}  # fmt: skip
+
+
+def controller_params(study: Study, scenario: Scenario, controller: str, fields: dict[str, Any]):
+    """The parameters of ``controller`` in a run of ``scenario``: its default gains for the
+    scenario's robot (:func:`tdsmc.sim.controller_for`) with the study's fixed controller
+    overrides and the run's controller factor values (``fields``) set, checked (a proposed
+    controller's J_bar against the TDE condition). None when the study sets none of its fields
+    (the run uses the name). Raises ControllerError / ScenarioError."""
+    from ..sim import controller_for
+
+    merged = {**study.controller_overrides.get(controller, {}), **fields}
+    if not merged:
+        return None
+    params = apply_controller_fields(controller_for(scenario, controller), merged, scenario.n_dof)
+    return controller_for(scenario, params)
 
 
 def make_plan(study: Study, *, max_reported: int = 20) -> Plan:
@@ -113,7 +148,10 @@ def make_plan(study: Study, *, max_reported: int = 20) -> Plan:
     :class:`StudyError` names each such condition (index, factor values) and the pre-flight
     message (the first ``max_reported`` conditions, then a count).
     """
+    from ..controllers import ControllerError
+
     conds = conditions(study)
+    ctrl_params: dict[str, Any] = {}
     scenarios: list[Scenario] = []
     problems: list[str] = []
     n_bad = 0
@@ -125,10 +163,17 @@ def make_plan(study: Study, *, max_reported: int = 20) -> Plan:
                 raise ScenarioError([f"the robot has {sc.n_dof} joints; expected "
                                      f"{study.base.n_dof}, as the base scenario"])  # fmt: skip
             preflight(sc)
-        except ScenarioError as exc:
+            ctrl_fields = split_values(c.values)[1]
+            for ctrl in study.controllers:
+                params = controller_params(study, sc, ctrl, ctrl_fields.get(ctrl, {}))
+                if params is not None:
+                    ctrl_params[run_id(c.index, ctrl)] = params
+        except (ScenarioError, ControllerError) as exc:
+            exc_problems = (exc.problems if isinstance(exc, ScenarioError)
+                            else str(exc).splitlines())  # fmt: skip
             n_bad += 1
             if n_bad <= max_reported:
-                problems.extend(f"condition {c.index} ({what}): {p}" for p in exc.problems)
+                problems.extend(f"condition {c.index} ({what}): {p}" for p in exc_problems)
             scenarios.append(None)  # type: ignore[arg-type]
             continue
         scenarios.append(sc)
@@ -140,8 +185,8 @@ def make_plan(study: Study, *, max_reported: int = 20) -> Plan:
                         "scenario)")  # fmt: skip
         raise StudyError(problems, source=study.source)
     runs = [
-        PlannedRun(run_id(c.index, ctrl), c.index, ctrl, c.seed, c.values)
+        PlannedRun(run_id(c.index, ctrl), c.index, ctrl, c.seed, run_values(c.values, ctrl))
         for c in conds
         for ctrl in study.controllers
     ]
-    return Plan(conds, runs, scenarios)
+    return Plan(conds, runs, scenarios, ctrl_params)

@@ -32,7 +32,8 @@ class StudySummary:
     wall_time_s: float
 
 
-def _execute(run_id: str, scenario, controller: str, n_dof: int) -> dict:
+def _execute(run_id: str, scenario, controller, n_dof: int) -> dict:
+    """Run one planned run (``controller``: a name or a parameter object) -> ``{run_id, row}``."""
     from ..sim import simulate
 
     try:
@@ -45,11 +46,18 @@ def _execute(run_id: str, scenario, controller: str, n_dof: int) -> dict:
 
 def run_one(spec: dict) -> dict:
     """Run one planned run from a plain, picklable description (what Dask workers receive):
-    ``{"run_id", "scenario_toml", "controller", "n_dof"}``. Returns ``{"run_id", "row"}``."""
+    ``{"run_id", "scenario_toml", "controller", "n_dof"}`` and optionally
+    ``"controller_params"`` (the controller's fields as a dict, when the study sets some).
+    Returns ``{"run_id", "row"}``."""
     from ..scenario import Scenario
 
     sc = Scenario.from_toml(spec["scenario_toml"])
-    return _execute(spec["run_id"], sc, spec["controller"], int(spec["n_dof"]))
+    controller = spec["controller"]
+    if spec.get("controller_params") is not None:
+        from ..controllers import controller_class
+
+        controller = controller_class(controller)(**spec["controller_params"])
+    return _execute(spec["run_id"], sc, controller, int(spec["n_dof"]))
 
 
 def open_study(
@@ -152,7 +160,8 @@ def _run_local(plan: Plan, pending, n_dof: int, n_workers: int, write) -> None:
         try:
             for r in todo:
                 inflight.add(
-                    pool.submit(_execute, r.run_id, plan.scenario_of(r), r.controller, n_dof)
+                    pool.submit(_execute, r.run_id, plan.scenario_of(r), plan.controller_of(r),
+                                n_dof)  # fmt: skip
                 )
                 if len(inflight) >= window:
                     finished, inflight = wait(inflight, return_when=FIRST_COMPLETED)
@@ -184,8 +193,11 @@ def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
         for r in pending:
             if r.condition not in tomls:
                 tomls[r.condition] = plan.scenario_of(r).to_toml()
+            params = plan.controller_params.get(r.run_id)
             specs.append({"run_id": r.run_id, "scenario_toml": tomls[r.condition],
-                          "controller": r.controller, "n_dof": n_dof})  # fmt: skip
+                          "controller": r.controller, "n_dof": n_dof,
+                          "controller_params": None if params is None
+                          else params.model_dump(mode="python")})  # fmt: skip
         # keys equal to the run ids: a resubmitted run is the same task, never a second row
         futures = client.map(run_one, specs, key=[s["run_id"] for s in specs], pure=False)
         with client.as_current():

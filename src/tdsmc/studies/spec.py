@@ -18,6 +18,12 @@
     low = 5e-4                    # loguniform (low, high), choice (values)
     high = 5e-3
 
+    [[factor]]
+    path = "controllers.proposed.m7"   # a controller field: controllers.<name>.<field>[.<i>]
+    distribution = "uniform"           # applies to that controller's runs only
+    low = 1.0
+    high = 6.0
+
 Every problem is reported at once, one line each, as ``<field>: got <value>; expected <what>``
 (:class:`StudyError`, a :class:`~tdsmc.scenario.ScenarioError`), prefixed by the file name.
 """
@@ -35,7 +41,16 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..scenario import Scenario, ScenarioError, _did_you_mean, _Expect, _show, load_scenario
 
-__all__ = ["Factor", "Study", "StudyError", "load_study", "parse_study"]
+__all__ = [
+    "Factor",
+    "Study",
+    "StudyError",
+    "apply_controller_fields",
+    "controller_path",
+    "load_study",
+    "parse_study",
+    "split_values",
+]
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
 #: the parameters each distribution takes (grid mode: ``values`` only)
@@ -46,6 +61,8 @@ _PARAMS = {
     "choice": ("values",),
 }
 _PATH_RE = re.compile(r"^[a-z_][a-z0-9_]*(\.([a-z_][a-z0-9_]*|[0-9]+))*$")
+#: controllers.<name>.<field>[.<index>]: a controller's fields may have capitals (J_bar, dW_bar)
+_CONTROLLER_PATH_RE = re.compile(r"^controllers\.[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*(\.[0-9]+)?$")
 MAX_RUNS = 1_000_000
 
 
@@ -70,8 +87,78 @@ class StudySection(_M):
     mode: Annotated[Literal["random", "grid"], _Expect("'random' or 'grid'")] = "random"
 
 
+#: the prefix of a controller field's path: ``controllers.<name>.<field>[.<index>]``
+CONTROLLER_PREFIX = "controllers."
+
+
+def controller_path(path: str) -> tuple[str, str] | None:
+    """``"controllers.proposed.m7"`` -> ``("proposed", "m7")``, ``"controllers.proposed.J_bar.1"``
+    -> ``("proposed", "J_bar.1")``; None for a scenario path."""
+    if not path.startswith(CONTROLLER_PREFIX):
+        return None
+    parts = path.split(".", 2)
+    return (parts[1], parts[2]) if len(parts) == 3 else (parts[1] if len(parts) > 1 else "", "")
+
+
+def split_values(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """Factor values -> ``(scenario values, {controller: {field path: value}})``."""
+    scen: dict[str, Any] = {}
+    ctrl: dict[str, dict[str, Any]] = {}
+    for k, v in values.items():
+        cp = controller_path(k)
+        if cp is None:
+            scen[k] = v
+        else:
+            ctrl.setdefault(cp[0], {})[cp[1]] = v
+    return scen, ctrl
+
+
+def apply_controller_fields(params, fields: dict[str, Any], n_dof: int):
+    """A validated copy of the controller parameters ``params`` with ``fields`` set
+    (``{"m7": 4.0, "J_bar.1": 0.3}``; an index sets one joint's entry, a scalar gain being
+    first broadcast to every joint). Raises :class:`~tdsmc.controllers.ControllerError` with
+    every problem (unknown field, index out of range, a value the class refuses)."""
+    from ..controllers import ControllerError
+
+    if not fields:
+        return params
+    cls = type(params)
+    data = params.model_dump(mode="python")
+    problems = []
+    for key, value in fields.items():
+        name, _, index = key.partition(".")
+        if name not in cls.model_fields:
+            problems.append(f"{cls.__name__}.{name}: unknown parameter; expected one of "
+                            f"{', '.join(cls.model_fields)}"
+                            f"{_did_you_mean(name, list(cls.model_fields))}")  # fmt: skip
+            continue
+        if not index:
+            data[name] = value
+            continue
+        cur = data[name]
+        vec = list(cur) if isinstance(cur, (list, tuple)) else [cur] * n_dof
+        if not isinstance(cur, (list, tuple, int, float)) or isinstance(cur, bool):
+            problems.append(f"{cls.__name__}.{name}.{index}: {name} is not a per-joint "
+                            "parameter; expected the path without an index")  # fmt: skip
+            continue
+        i = int(index)
+        if not i < len(vec):
+            problems.append(f"{cls.__name__}.{name}.{index}: index {i} out of range; expected "
+                            f"0..{len(vec) - 1} (one entry per joint)")  # fmt: skip
+            continue
+        vec[i] = value
+        data[name] = tuple(vec)
+    if problems:
+        raise ControllerError("\n".join(problems))
+    return cls(**data)
+
+
 class Factor(_M):
-    path: Annotated[str, _Expect("a dotted scenario field path such as 'time.sample_time_s'")]
+    path: Annotated[
+        str,
+        _Expect("a dotted scenario field path such as 'time.sample_time_s', or a controller "
+                "field such as 'controllers.proposed.m7'"),  # fmt: skip
+    ]
     distribution: Annotated[
         Literal["uniform", "normal", "loguniform", "choice"] | None,
         _Expect("one of uniform, normal, loguniform, choice"),
@@ -100,6 +187,8 @@ class Study:
 
     def __init__(self, spec: StudyFile, text: str, base: Scenario, source: str | None):
         self.spec = spec
+        #: fixed controller fields of ``[overrides]``: ``{controller: {field path: value}}``
+        self.controller_overrides = split_values(_flatten(spec.overrides))[1]
         self.text = text
         self.base = base
         self.base_toml = base.to_toml()
@@ -143,7 +232,12 @@ def _factor_problems(i: int, f: Factor, mode: str) -> tuple[list[str], list[Any]
     """Problems of factor ``i``'s parameters, and the values to try on the scenario."""
     where = f"factor[{i}]"
     out: list[str] = []
-    if not _PATH_RE.match(f.path):
+    if controller_path(f.path) is not None:
+        if not _CONTROLLER_PATH_RE.match(f.path):
+            out.append(f"{where}.path: got {_show(f.path)}; expected a controller field as "
+                       "controllers.<name>.<field> or controllers.<name>.<field>.<joint index>, "
+                       "such as 'controllers.proposed.m7'")  # fmt: skip
+    elif not _PATH_RE.match(f.path):
         out.append(f"{where}.path: got {_show(f.path)}; expected a dotted path of lower-case "
                    "field names and 0-based indices, such as 'limits.tau_max.1'")  # fmt: skip
     elif f.path == "seed":
@@ -234,6 +328,7 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
     for p in _flatten(spec.overrides):
         if p in paths:
             problems.append(f"overrides.{p}: also a factor; expected either a fixed override or a factor")  # fmt: skip
+    scen_overrides, ctrl_overrides = split_values(_flatten(spec.overrides))
     base = None
     name = s.scenario
     is_path = name.endswith(".toml") or "/" in name or "\\" in name
@@ -243,9 +338,9 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
         base = load_scenario(name)
     except ScenarioError as exc:
         problems.extend(f"study.scenario: {p}" for p in exc.problems)
-    if base is not None and spec.overrides:
+    if base is not None and scen_overrides:
         try:
-            base = base.with_overrides(_flatten(spec.overrides))
+            base = base.with_overrides(scen_overrides)
         except ScenarioError as exc:
             problems.extend(f"overrides: {p}" for p in exc.problems)
             base = None
@@ -257,12 +352,29 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
             n_conditions *= len(f.values)
         if base is None or fp:
             continue
+        cp = controller_path(f.path)
+        if cp is not None:
+            fixed = ctrl_overrides.get(cp[0], {})
+            problems.extend(_controller_problems(f"factor[{i}]", f.path, trial, base, s.controllers,
+                                                 fixed))  # fmt: skip
+            continue
         for v in trial:
             try:
                 base.replace(f.path, v)
             except ScenarioError as exc:
                 problems.extend(f"factor[{i}] ({f.path} = {_show(v)}): {p}" for p in exc.problems)
                 break
+    for name, fields in ctrl_overrides.items():
+        if base is None:
+            break
+        for key, v in fields.items():
+            path = f"{CONTROLLER_PREFIX}{name}.{key}"
+            if not _CONTROLLER_PATH_RE.match(path):
+                problems.append(f"overrides.{path}: expected a controller field as "
+                                "controllers.<name>.<field>[.<joint index>]")  # fmt: skip
+                continue
+            problems.extend(_controller_problems("overrides", path, [v], base, s.controllers,
+                                                 {k: x for k, x in fields.items() if k != key}))  # fmt: skip
     if s.mode == "grid" and not spec.factor:
         problems.append("factor: no [[factor]] given; expected at least one in grid mode")
     if n_conditions * len(s.controllers) > MAX_RUNS:
@@ -271,6 +383,34 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
     if problems:
         raise StudyError(problems, source=source)
     return Study(spec, text, base, source)
+
+
+def _controller_problems(where: str, path: str, trial: list[Any], base: Scenario,
+                         controllers: list[str], fixed: dict[str, Any]) -> list[str]:  # fmt: skip
+    """Problems of setting controller field ``path`` to each value of ``trial`` (with the fixed
+    controller overrides ``fixed``) on the base scenario's controller (its default gains)."""
+    from ..controllers import REGISTRY, ControllerError
+    from ..sim import controller_for
+
+    name, key = controller_path(path)
+    if name not in controllers:
+        known = f" (add {name!r} to study.controllers)" if name in REGISTRY else ""
+        hint = known or _did_you_mean(name, list(controllers))
+        return [f"{where}.path: got {_show(path)}; controller {name!r} is not in "
+                f"study.controllers; expected one of {', '.join(controllers)}{hint}"]  # fmt: skip
+    try:
+        params = controller_for(base, name)
+    except (ControllerError, ScenarioError) as exc:
+        return [f"{where} ({path}): the base scenario's {name} controller: {exc}"]
+    out: list[str] = []
+    for v in trial:
+        try:
+            new = apply_controller_fields(params, {**fixed, key: v}, base.n_dof)
+            controller_for(base, new)  # a proposed controller's J_bar: the TDE condition
+        except (ControllerError, ScenarioError) as exc:
+            out.extend(f"{where} ({path} = {_show(v)}): {line}" for line in str(exc).splitlines())
+            break
+    return out
 
 
 def load_study(path: str | Path) -> Study:

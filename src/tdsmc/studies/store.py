@@ -5,8 +5,11 @@ Tables:
 * ``study`` (one row): the study file's text and hash, the base scenario's TOML, the factor
   paths, the number of joints, the tdsmc version and the creation time;
 * ``planned``: one row per run, written once in one transaction when the study starts
-  (``run_id`` PRIMARY KEY, ``condition``, ``controller``, ``seed``, the factor values as JSON
-  in ``factors`` and one column per factor named by its dotted path);
+  (``run_id`` PRIMARY KEY, ``condition``, ``controller``, ``seed``, the factor values that
+  apply to the run as JSON in ``factors``, the controller's full parameters as JSON in
+  ``controller_params`` when the study sets any of its fields (NULL: its default gains), and
+  one column per factor named by its dotted path, NULL in the rows of the other controllers
+  for a controller factor);
 * ``results``: one row per finished run (``run_id`` PRIMARY KEY REFERENCES ``planned``),
   ``status``, ``message``, ``t_stop`` and every metric (:data:`metric_columns`), each inserted in
   its own transaction with ``INSERT ... ON CONFLICT(run_id) DO NOTHING``.
@@ -172,7 +175,8 @@ class Store:
             )
             con.execute(
                 "CREATE TABLE planned (run_id TEXT PRIMARY KEY, condition INTEGER NOT NULL, "
-                f"controller TEXT NOT NULL, seed INTEGER NOT NULL, factors TEXT NOT NULL{fcols})"
+                f"controller TEXT NOT NULL, seed INTEGER NOT NULL, factors TEXT NOT NULL, "
+                f"controller_params TEXT{fcols})"
             )
             con.execute(
                 "CREATE TABLE results (run_id TEXT PRIMARY KEY REFERENCES planned(run_id), "
@@ -183,11 +187,15 @@ class Store:
                 (study.text, study.hash, study.base_toml, json.dumps(paths), n, version,
                  time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
             )  # fmt: skip
-            marks = ", ".join("?" * (5 + len(paths)))
+            marks = ", ".join("?" * (6 + len(paths)))
+            cp = plan.controller_params
             con.executemany(
                 f"INSERT INTO planned VALUES ({marks})",
                 [(r.run_id, r.condition, r.controller, r.seed,
-                  dumps_strict(r.values, indent=None), *(_cell(r.values[p]) for p in paths))
+                  dumps_strict(r.values, indent=None),
+                  dumps_strict(cp[r.run_id].model_dump(mode="json"), indent=None)
+                  if r.run_id in cp else None,
+                  *(_cell(r.values.get(p)) for p in paths))
                  for r in plan.runs],
             )  # fmt: skip
             con.execute("COMMIT")
