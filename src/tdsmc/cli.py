@@ -16,6 +16,8 @@ import typer
 
 #: Exit codes (also in ``tdsmc --help`` and the README).
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Ctrl-C (SIGINT) during `tdsmc study run`: 128 + SIGINT, the shell's convention
+EXIT_INTERRUPTED = 130
 
 _EPILOG = """\b
 Exit codes:
@@ -487,8 +489,10 @@ def study_run(
     run every planned run that has no result yet, storing each as it finishes. Rerunning the
     same command resumes; a different study into the same OUT is refused unless --restart.
 
-    Exits 1 if some runs failed or diverged (the study itself completed)."""
-    from .studies.runner import run_study
+    Exits 1 if some runs failed or diverged (the study itself completed) or the Dask cluster
+    failed under it; 130 on Ctrl-C (the runs in flight are finished and stored; rerunning
+    resumes)."""
+    from .studies.runner import StudyClusterError, StudyInterrupted, run_study
 
     problems: list[str] = []
     if workers is not None and workers < 1:
@@ -498,8 +502,19 @@ def study_run(
                         "tcp://HOST:PORT")  # fmt: skip
     if problems:
         _bad_input(problems)
-    s = run_study(study_file, out, workers=workers, scheduler=scheduler, restart=restart,
-                  progress=not quiet)  # fmt: skip
+    try:
+        s = run_study(study_file, out, workers=workers, scheduler=scheduler, restart=restart,
+                      progress=not quiet)  # fmt: skip
+    except StudyInterrupted as e:
+        typer.secho(f"study: {e}", fg=typer.colors.YELLOW, err=True)
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    except KeyboardInterrupt:  # while planning: the store holds a whole plan or nothing
+        typer.secho("study: interrupted before any run started; nothing new was stored",
+                    fg=typer.colors.YELLOW, err=True)  # fmt: skip
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    except StudyClusterError as e:
+        typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(code=EXIT_RUN_FAILED) from None
     typer.echo(
         f"study: {s.n_planned} runs, {s.n_ok} ok, {s.n_failed} failed ({s.n_run} run now, "
         f"{s.n_already_done} done before) in {s.wall_time_s:.1f} s; results in "

@@ -19,7 +19,32 @@ from .plan import Plan, make_plan
 from .spec import Study, StudyError, load_study
 from .store import DB_NAME, Store, remove_store, result_row
 
-__all__ = ["StudySummary", "open_study", "run_one", "run_study"]
+__all__ = [
+    "StudyClusterError",
+    "StudyInterrupted",
+    "StudySummary",
+    "open_study",
+    "run_one",
+    "run_study",
+]
+
+#: seconds to wait for a Dask scheduler to answer (``--scheduler``)
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+class StudyInterrupted(Exception):
+    """The study was interrupted (Ctrl-C / SIGINT): scheduling stopped, the runs in flight were
+    finished and stored, every stored row is kept. Rerunning the same command resumes."""
+
+    def __init__(self, n_stored: int, n_planned: int, path) -> None:
+        self.n_stored, self.n_planned, self.path = n_stored, n_planned, path
+        super().__init__(f"interrupted: {n_stored} of {n_planned} runs are stored in {path}; "
+                         "rerun the same command to resume")  # fmt: skip
+
+
+class StudyClusterError(Exception):
+    """A Dask cluster failed under a running study (a worker lost, or one that cannot run
+    tdsmc). Every row stored so far is kept; rerunning resumes."""
 
 
 @dataclass
@@ -38,10 +63,26 @@ def _execute(run_id: str, scenario, controller, n_dof: int) -> dict:
 
     try:
         res = simulate(scenario, controller)
-        row = result_row(res, n_dof)
+        row = result_row(res, n_dof, scenario)
     except Exception as exc:  # a bug or an unexpected failure of one run: recorded, not fatal
         row = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
     return {"run_id": run_id, "row": row}
+
+
+def _execute_condition(items, scenario, n_dof: int) -> list[dict]:
+    """Run the pending runs of one condition, ``items = [(run_id, controller), ...]``, as one
+    :func:`tdsmc.simulate_many` batch in this thread (the condition's reference, disturbance
+    table and TOML built once for its controllers; each result is bit for bit that of
+    :func:`tdsmc.simulate`). Falls back to one run at a time if the batch raises, so that one
+    run's unexpected failure is recorded as that run's row only."""
+    from ..sim import simulate_many
+
+    try:
+        results = simulate_many([(scenario, c) for _, c in items], n_workers=1)
+        return [{"run_id": rid, "row": result_row(res, n_dof, scenario)}
+                for (rid, _), res in zip(items, results, strict=True)]  # fmt: skip
+    except Exception:  # noqa: BLE001 - rerun one by one: each failure goes to its own row
+        return [_execute(rid, scenario, c, n_dof) for rid, c in items]
 
 
 def run_one(spec: dict) -> dict:
@@ -139,11 +180,19 @@ def run_study(study: Study | str | Path, out, *, workers: int | None = None,
             if on_result is not None:
                 on_result(item["run_id"], item["row"])
 
-        if pending and scheduler:
-            _run_dask(scheduler, plan, pending, n_dof, write)
-        elif pending:
-            n_workers = max(1, int(workers or default_workers()))
-            _run_local(plan, pending, n_dof, n_workers, write)
+        try:
+            if pending and scheduler:
+                _run_dask(scheduler, plan, pending, n_dof, write)
+            elif pending:
+                n_workers = max(1, int(workers or default_workers()))
+                _run_local(plan, pending, n_dof, n_workers, write)
+        except KeyboardInterrupt:
+            n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+            raise StudyInterrupted(n_all, len(plan.runs), store.path) from None
+        except StudyClusterError as exc:
+            n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+            raise StudyClusterError(f"{exc}; {n_all} of {len(plan.runs)} runs are stored in "
+                                    f"{store.path}; rerun the same command to resume") from None  # fmt: skip
         n_ok = store.con.execute("SELECT COUNT(*) FROM results WHERE status = 'ok'").fetchone()[0]
         n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
     finally:
@@ -153,28 +202,86 @@ def run_study(study: Study | str | Path, out, *, workers: int | None = None,
 
 
 def _run_local(plan: Plan, pending, n_dof: int, n_workers: int, write) -> None:
-    window = 4 * n_workers  # runs in flight: what a kill -9 can lose
-    todo = iter(pending)
+    # one task per condition (its pending runs, in controller order)
+    by_condition: dict[int, list] = {}
+    for r in pending:
+        by_condition.setdefault(r.condition, []).append((r.run_id, plan.controller_of(r)))
+    window = 2 * n_workers  # conditions in flight: what a kill -9 can lose
+    todo = iter(by_condition.items())
     with ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="tdsmc-study") as pool:
         inflight = set()
         try:
-            for r in todo:
-                inflight.add(
-                    pool.submit(_execute, r.run_id, plan.scenario_of(r), plan.controller_of(r),
-                                n_dof)  # fmt: skip
-                )
+            for cond, items in todo:
+                inflight.add(pool.submit(_execute_condition, items, plan.scenarios[cond], n_dof))
                 if len(inflight) >= window:
                     finished, inflight = wait(inflight, return_when=FIRST_COMPLETED)
                     for f in finished:
-                        write(f.result())
+                        for item in f.result():
+                            write(item)
             while inflight:
                 finished, inflight = wait(inflight, return_when=FIRST_COMPLETED)
                 for f in finished:
-                    write(f.result())
+                    for item in f.result():
+                        write(item)
+        except KeyboardInterrupt:
+            # stop scheduling; the runs already running cannot be interrupted (compiled
+            # loops): let them finish and store them, so that nothing computed is lost
+            for f in inflight:
+                f.cancel()
+            for f in inflight:
+                if not f.cancelled():
+                    try:
+                        items = f.result()
+                    except Exception:  # noqa: BLE001 - (they do not raise; be safe)
+                        continue
+                    for item in items:
+                        write(item)
+            raise
         except BaseException:
             for f in inflight:
                 f.cancel()
             raise
+
+
+#: run on each Dask worker before a study starts; pickled by value (not by reference to a
+#: tdsmc module), so that it runs even where tdsmc cannot be imported
+_PROBE_SOURCE = """
+def probe():
+    try:
+        import tdsmc
+        from tdsmc._jit import _source_hash
+        return {"ok": True, "version": tdsmc.__version__, "source": _source_hash(),
+                "file": getattr(tdsmc, "__file__", None)}
+    except BaseException as exc:
+        return {"ok": False, "error": type(exc).__name__ + ": " + str(exc)}
+"""
+
+
+def _probe_function():
+    ns: dict = {"__name__": "tdsmc_dask_probe"}
+    exec(compile(_PROBE_SOURCE, "<tdsmc dask probe>", "exec"), ns)  # noqa: S102
+    return ns["probe"]
+
+
+def worker_problems(answers: dict, version: str, source: str) -> list[str]:
+    """What prevents the Dask workers (``{address: probe answer}``) from running this study:
+    one line per worker that cannot import tdsmc or runs another tdsmc (version or source)."""
+    if not answers:
+        return ["--scheduler: the Dask cluster has no workers; expected at least one "
+                "('dask worker ADDRESS')"]  # fmt: skip
+    out = []
+    for addr, a in sorted(answers.items()):
+        if not isinstance(a, dict) or not a.get("ok"):
+            err = a.get("error") if isinstance(a, dict) else repr(a)
+            out.append(f"Dask worker {addr}: cannot import tdsmc ({err}); expected tdsmc "
+                       f"{version} importable on every worker (pip install it there, or set "
+                       "PYTHONPATH for 'dask worker')")  # fmt: skip
+        elif a.get("version") != version or a.get("source") != source:
+            out.append(f"Dask worker {addr}: runs tdsmc {a.get('version')} from "
+                       f"{a.get('file')} (source {a.get('source')}); expected the same tdsmc "
+                       f"as this process, {version} (source {source}), for rows identical to "
+                       "a local run")  # fmt: skip
+    return out
 
 
 def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
@@ -183,11 +290,25 @@ def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
     except ImportError:
         raise StudyError(["--scheduler: dask distributed is not installed; expected "
                           "'pip install dask distributed' or no --scheduler"]) from None  # fmt: skip
+    from .. import __version__
+    from .._jit import _source_hash
+
     try:
-        client = Client(address, timeout=30, set_as_default=False)
-    except OSError as exc:
-        raise StudyError([f"--scheduler: got {address!r}; cannot connect ({exc})"]) from None
+        client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, a bad address: all one message
+        raise StudyError([f"--scheduler: no Dask scheduler answered at {address!r} within "
+                          f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); expected "
+                          "the address of a running 'dask scheduler'"]) from None  # fmt: skip
+    futures = []
     try:
+        try:
+            answers = client.run(_probe_function())
+        except Exception as exc:  # noqa: BLE001
+            raise StudyError([f"--scheduler: the Dask workers at {address!r} could not be "
+                              f"asked for their tdsmc ({type(exc).__name__}: {exc})"]) from None  # fmt: skip
+        problems = worker_problems(answers, __version__, _source_hash())
+        if problems:
+            raise StudyError(problems + ["nothing was run"])
         tomls: dict[int, str] = {}
         specs = []
         for r in pending:
@@ -202,7 +323,18 @@ def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
         futures = client.map(run_one, specs, key=[s["run_id"] for s in specs], pure=False)
         with client.as_current():
             for fut in as_completed(futures):
-                write(fut.result())
+                try:
+                    item = fut.result()
+                except Exception as exc:  # noqa: BLE001 - run_one records a run's own failure
+                    raise StudyClusterError(
+                        f"Dask: run {fut.key} failed on the cluster ({type(exc).__name__}: "
+                        f"{exc}); a worker lost, or one that cannot run tdsmc"
+                    ) from None
+                write(item)
                 fut.release()
+    except KeyboardInterrupt:
+        if futures:
+            client.cancel(futures)
+        raise
     finally:
         client.close()

@@ -26,8 +26,6 @@ import sqlite3
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..io import dumps_strict
 
 DB_NAME = "study.db"
@@ -54,21 +52,27 @@ def _q(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
-def result_row(res, n_dof: int) -> dict:
+def result_row(res, n_dof: int, scenario=None) -> dict:
     """The stored values of a :class:`~tdsmc.result.Result`: status, message, t_stop and every
-    metric (``None`` where a value does not exist)."""
-    m = res.metrics()
-    with np.errstate(all="ignore"):
-        peak = (np.max(np.abs(res.tau_applied), axis=0) if len(res.t)
-                else np.full(n_dof, np.nan))  # fmt: skip
-    m["peak_torque"] = [float(x) if math.isfinite(x) else None for x in peak]
+    metric (``None`` where a value does not exist): those of ``res.metrics()`` and the peak
+    torque, computed in one compiled pass (:func:`tdsmc.metrics.run_measures`, the same values
+    bit for bit). ``scenario``: the run's scenario, if at hand (else parsed from ``res``)."""
+    from ..metrics import run_measures
+
+    sc = res.scenario if scenario is None else scenario
+    w = sc.metrics.rmse_window_s
+    m = run_measures(res.t, res.q, res.q_ref, res.tau_cmd, res.tau_applied, sc.tau_max_array(),
+                     rmse_window=(float(w[0]), float(w[1])), dt=sc.time.sample_time_s,
+                     tol=sc.metrics.convergence_tol_rad,
+                     cutoff_hz=sc.metrics.chattering_cutoff_hz)  # fmt: skip
     row = {"status": res.status, "message": res.message, "t_stop": res.t_stop}
     for name in PER_JOINT:
         vals = m[name]
         for j in range(n_dof):
-            row[f"{name}_{j + 1}"] = vals[j]
-    for name in SCALARS:
-        row[name] = m[name]
+            v = float(vals[j])
+            row[f"{name}_{j + 1}"] = v if math.isfinite(v) else None
+    w_s = res.wall_time_s
+    row["wall_time_s"] = float(w_s) if w_s is not None and math.isfinite(w_s) else None
     return row
 
 
