@@ -43,7 +43,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import MaxNLocator, NullLocator  # noqa: E402
 
-from .io import atomic_savefig, atomic_write_bytes, atomic_write_json, atomic_write_text  # noqa: E402
+from ..io import atomic_savefig, atomic_write_bytes, atomic_write_json, atomic_write_text  # noqa: E402
 
 __all__ = [
     "PAPER_RMSE",
@@ -374,7 +374,7 @@ def _simulating_text(plant: str, cold: bool) -> str:
 def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     """All (plant, controller) runs: one ``tdsmc.sim.simulate_many`` batch per plant (threads;
     results identical to ``simulate``), or ``simulate`` one by one if it is missing."""
-    from . import sim as _sim
+    from .. import sim as _sim
 
     many = getattr(_sim, "simulate_many", None)
     out = {}
@@ -404,9 +404,9 @@ def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
 
 def _analyse(ctx: _Ctx) -> None:
     """Remark 1, the settling bounds, the literal eq. (57), per-run derived numbers."""
-    from . import fixedtime
-    from .controllers import resolve
-    from .reference import make_reference
+    from .. import fixedtime
+    from ..controllers import resolve
+    from ..reference import make_reference
 
     sc = ctx.scenario
     d = ctx.data
@@ -455,7 +455,7 @@ def _analyse(ctx: _Ctx) -> None:
     sb = prop.settling_bounds(n)
     robot = sc.robot_model()
     ref = make_reference(sc)
-    from .robots import fara_at2 as _fara
+    from ..robots import fara_at2 as _fara
 
     Ms = np.array([_fara.mass_matrix(q, robot.rp) for q in ref.q])
     lam = np.linalg.eigvalsh(Ms)[:, -1]
@@ -654,7 +654,7 @@ def gamma_activity(res, scenario):
     residual = tail.max(axis=0) if len(tail) else np.zeros(g.shape[1])
     thr = max(1e-12, 1e-6 * gmax, 10.0 * float(residual.max()))
     act = intervals(res.t, (ag > thr).any(axis=1), merge_gap=0.2)
-    from .controllers import resolve
+    from ..controllers import resolve
 
     p = resolve("proposed")
     K = scenario.time.sample_time_s
@@ -753,7 +753,7 @@ def fig_gamma(ctx: _Ctx):
 
 
 def _fk_path(robot, q):
-    from .robots import fara_at2 as _fara
+    from ..robots import fara_at2 as _fara
 
     rp = robot.rp
     return np.array([_fara.fk(np.ascontiguousarray(qq), rp) for qq in q])
@@ -1336,7 +1336,7 @@ def _plateau_caption(ctx: _Ctx) -> str:
 
 def _table1(ctx: _Ctx):
     """Rows of Table 1 from the parameter objects actually used."""
-    from .controllers import resolve
+    from ..controllers import resolve
 
     n = ctx.scenario.n_dof
     rows = []  # (method, symbols_html, ours_text, paper_text, same, fields)
@@ -1394,7 +1394,7 @@ def _strip_tags(s: str) -> str:
 
 def _printed_match(ours: float, printed: float, digits: int = 2) -> tuple[bool, bool]:
     """(agrees within one unit of the last printed digit, rounds exactly to the printed value)."""
-    from .verdicts import printed_match
+    from ..verdicts import printed_match
 
     return printed_match(ours, printed, digits)
 
@@ -1407,8 +1407,8 @@ def _substep_change(ctx: _Ctx, rm: dict) -> dict | None:
     """The RMSE's numerical resolution, measured: for the controllers in a violated RMSE
     ordering, |RMSE(2 x substeps) / RMSE - 1| per joint on the closed-form plant (a re-run of
     those controllers only; tens of ms each compiled). None when not needed or not measurable."""
-    from . import verdicts as V
-    from .sim import simulate
+    from .. import verdicts as V
+    from ..sim import simulate
 
     order = V.ORDER
     if ctx.primary != "closed-form" or not all(c in rm for c in order):
@@ -1427,7 +1427,7 @@ def _substep_change(ctx: _Ctx, rm: dict) -> dict | None:
         r2 = simulate(ctx.scenario, c, plant="closed-form", substeps=2 * sub)
         if not r2.ok:
             continue
-        from . import metrics as _m
+        from .. import metrics as _m
 
         r2m = _m.rmse(r2.t, r2.e, w0, w1)
         out[c] = [abs(float(b) / a - 1) if a > 0 else math.nan for a, b in zip(rm[c], r2m, strict=True)]
@@ -1438,9 +1438,9 @@ def _substep_change(ctx: _Ctx, rm: dict) -> dict | None:
 def _agreement(ctx: _Ctx) -> list[dict]:
     """'What agrees, what does not, and why': the verdicts of :mod:`tdsmc.verdicts` fed with
     this run's numbers, in the report's order."""
-    from . import verdicts as V
-    from .controllers import resolve
-    from .scenario import Scenario
+    from .. import verdicts as V
+    from ..controllers import resolve
+    from ..scenario import Scenario
 
     sc = ctx.scenario
     d = ctx.data
@@ -1577,7 +1577,7 @@ def _img(png: bytes, alt: str, caption: str) -> str:
 
 
 def _definition(key: str, extra: str = "") -> str:
-    from .metrics import DEFINITIONS
+    from ..metrics import DEFINITIONS
 
     return f'<div class="def"><b>{_h(key)}</b>: {_h(DEFINITIONS[key])}{_h(extra)}</div>'
 
@@ -1655,7 +1655,7 @@ def _kernels_cached() -> bool:
 
     d = os.environ.get("NUMBA_CACHE_DIR")
     if not d:
-        from ._jit import cache_dir
+        from .._jit import cache_dir
 
         d = cache_dir()
     return any(Path(d).rglob("*.nbi"))
@@ -1707,22 +1707,22 @@ def reproduce(
     ``workers``: processes rendering the figures (default: one per CPU, at most 4; forked, so
     Linux only, else 1). ``progress``: a rich progress display on stderr when it is a terminal.
     """
-    from .controllers import PAPER_CONTROLLERS, resolve
-    from .io import RunDir, versions
-    from .scenario import Scenario, load_scenario
+    from ..controllers import PAPER_CONTROLLERS, resolve
+    from ..io import RunDir, versions
+    from ..scenario import Scenario, load_scenario
 
     t_start = time.perf_counter()
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     plants = tuple(plants)
-    from .sim import PLANTS
+    from ..sim import PLANTS
 
     for p in plants:
         if p not in PLANTS:
             raise ValueError(f"plants: got {p!r}; expected a subset of {', '.join(PLANTS)}")
     if not plants:
         raise ValueError("plants: expected at least one plant")
-    from .scenario import preflight
+    from ..scenario import preflight
 
     scenario = preflight(scenario, plant=plants).scenario  # every check before any work
     run_dir = RunDir(out_dir, command="reproduce", seed=scenario.seed)  # checked before any work
@@ -1902,13 +1902,13 @@ def _render_figures(ctx: _Ctx, names, out: Path, workers: int | None):
 
 
 def _uses_many() -> bool:
-    from . import sim as _sim
+    from .. import sim as _sim
 
     return hasattr(_sim, "simulate_many")
 
 
 def _describe(sc) -> str:
-    from .verdicts import describe_scenario
+    from ..verdicts import describe_scenario
 
     return describe_scenario(sc)
 
@@ -2448,7 +2448,7 @@ def _paper_setup_note(item: dict | None) -> str:
 def _own_description(sc, item: dict | None) -> str:
     """The scenario's free-text description, unless it is the paper's, inherited by a scenario
     that is not the paper's set-up (it would describe another experiment)."""
-    from .scenario import Scenario
+    from ..scenario import Scenario
 
     if item is not None and item["verdict"] != "agrees" and sc.description == Scenario().description:
         return ""
