@@ -135,7 +135,7 @@ def test_write_tables_and_page(tmp_path):
 def test_figure_spec_writes_png_and_pdf(tmp_path, workers):
     data = {"x": [0, 1, 2], "y": [0, 1, 4]}
     specs = [
-        FigureSpec("b_line", _line_figure, caption="B", cost=1.0),
+        FigureSpec("b_line", lambda d: _line_figure(d), caption="B", cost=1.0),  # not picklable
         FigureSpec("a_line", _line_figure, caption=Markup("A<sub>1</sub>"), cost=2.0),
     ]
     seen = []

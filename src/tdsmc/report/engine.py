@@ -196,11 +196,14 @@ _WORKER_STATE: tuple | None = None
 
 
 def _draw_in_worker(index: int):
+    """Draw spec ``index`` in a forked worker; return only plain values (the spec's ``draw``
+    need not pickle: a lambda, a closure), the parent rebuilds the :class:`FigureOut`."""
     specs, data, out_dir, formats, dpi, pdf_dpi = _WORKER_STATE
     try:
-        return index, _draw_one(specs[index], data, out_dir, formats, dpi, pdf_dpi), None
+        fo = _draw_one(specs[index], data, out_dir, formats, dpi, pdf_dpi)
     except FigureError as e:  # the exception itself may not pickle (its cause): send the text
         return index, None, (e.figure, e.cause)
+    return index, (dict(fo.paths), fo.png, fo.seconds), None
 
 
 def draw_figures(
@@ -244,12 +247,12 @@ def draw_figures(
         _WORKER_STATE = (specs, data, out_dir, formats, dpi, pdf_dpi)
         try:
             with mp.get_context("fork").Pool(workers) as pool:
-                for i, fo, err in pool.imap_unordered(_draw_in_worker, order, chunksize=1):
+                for i, drawn, err in pool.imap_unordered(_draw_in_worker, order, chunksize=1):
                     if err is not None:
                         raise FigureError(*err)
-                    done[i] = fo
+                    done[i] = FigureOut(specs[i], *drawn)
                     if progress is not None:
-                        progress(fo)
+                        progress(done[i])
         finally:
             _WORKER_STATE = None
     else:
@@ -284,7 +287,9 @@ class Table:
     (``".3g"``, applied to numbers; a missing value shows ``missing``) or a function of the
     value returning text or :class:`Markup`. ``left``: the columns aligned left (text).
     ``name``: the file stem under which :func:`write_tables` writes it. ``caption`` and
-    ``notes`` (text or :class:`Markup`) are shown above and below it.
+    ``notes`` (text or :class:`Markup`) are shown above and below it. ``labels``: the column
+    names shown in a page and in Markdown when they differ from the (machine-readable) CSV
+    ``columns``.
     """
 
     columns: tuple[str, ...]
@@ -296,6 +301,7 @@ class Table:
     formats: tuple | None = None
     missing: str = "n/a"
     css_class: str = ""
+    labels: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "columns", tuple(self.columns))
@@ -309,11 +315,23 @@ class Table:
                 f"Table {self.name or self.caption!r}: rows {bad} do not have {n} values "
                 f"(one per column: {', '.join(map(str, self.columns))})"
             )
+        if self.labels is not None:
+            object.__setattr__(self, "labels", tuple(self.labels))
+            if len(self.labels) != n:
+                raise ValueError(
+                    f"Table {self.name or self.caption!r}: labels has {len(self.labels)} "
+                    f"entries; expected {n} (one per column)"
+                )
         if self.formats is not None and len(self.formats) != n:
             raise ValueError(
                 f"Table {self.name or self.caption!r}: formats has {len(self.formats)} "
                 f"entries; expected {n} (one per column)"
             )
+
+    @property
+    def headers(self) -> tuple[str, ...]:
+        """The column names shown in a page: ``labels``, else ``columns``."""
+        return self.labels if self.labels is not None else self.columns
 
     def cell(self, k: int, value):
         """The display form of ``value`` in column ``k`` (text or :class:`Markup`)."""
@@ -346,7 +364,7 @@ class Table:
         def md(v) -> str:
             return html_text(v).replace("|", "\\|").replace("\n", " ")
 
-        head = [md(c) for c in self.columns]
+        head = [md(c) for c in self.headers]
         lines = ["| " + " | ".join(head) + " |"]
         lines.append(
             "|" + "|".join(":---" if k in self.left else "---:" for k in range(len(head))) + "|"
