@@ -463,7 +463,7 @@ study_app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-app.add_typer(study_app, name="study", short_help="Many runs over sampled conditions: run, export, rerun.")
+app.add_typer(study_app, name="study", short_help="Many runs over sampled conditions: run, export, rerun, report.")
 
 
 @study_app.command("run", short_help="Run (or resume) a study into a folder.")
@@ -558,6 +558,37 @@ def study_export(
         if path is not None:
             n = fn(directory, path)
             typer.echo(f"wrote {path}: {n} rows")
+
+
+@study_app.command("report", short_help="An HTML report of a study, with its figures as PNG.")
+@_guard
+def study_report(
+    directory: str = typer.Argument(..., metavar="DIR", help="A study folder."),
+    out: str = _out_option(None, "Report folder (default: DIR/report; replaced atomically).",
+                           metavar="REPORT_DIR"),  # fmt: skip
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Write REPORT_DIR/report.html and the same figures as PNG: robustness curves of each
+    metric against each factor (median and interquartile band per controller), distributions
+    per controller, failure and saturation rates, the worst runs with their 'tdsmc study
+    rerun' commands, the study's configuration, seeds and versions; the tables as CSV. Reads
+    the store only (no simulation); a study still running or interrupted gets a report of the
+    rows stored so far."""
+    from .io import output_dir_problems
+
+    out = out if isinstance(out, str) else str(Path(directory) / "report")
+    problems = output_dir_problems(out, "--out")
+    if not (Path(directory) / "study.db").is_file():
+        problems.append(f"DIR: got {directory!r}; expected a study folder (with study.db)")
+    if problems:
+        _bad_input(problems)
+    from .report.study import write_study_report
+
+    if not quiet:
+        typer.echo("study report: drawing the figures", err=True)
+    final = write_study_report(directory, out)
+    files = sorted(p.name for p in Path(final).iterdir())
+    _say_written(Path(final), files)
 
 
 @study_app.command("rerun", short_help="Rerun one row of a study as an ordinary run folder.")
