@@ -16,6 +16,8 @@ import typer
 
 #: Exit codes (also in ``tdsmc --help`` and the README).
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Ctrl-C (SIGINT) during `tdsmc study run`: 128 + SIGINT, the shell's convention
+EXIT_INTERRUPTED = 130
 
 _EPILOG = """\b
 Exit codes:
@@ -575,7 +577,7 @@ study_app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-app.add_typer(study_app, name="study", short_help="Many runs over sampled conditions: run, export, rerun.")
+app.add_typer(study_app, name="study", short_help="Many runs over sampled conditions: run, export, rerun, report.")
 
 
 @study_app.command("run", short_help="Run (or resume) a study into a folder.")
@@ -601,8 +603,10 @@ def study_run(
     run every planned run that has no result yet, storing each as it finishes. Rerunning the
     same command resumes; a different study into the same OUT is refused unless --restart.
 
-    Exits 1 if some runs failed or diverged (the study itself completed)."""
-    from .studies.runner import run_study
+    Exits 1 if some runs failed or diverged (the study itself completed) or the Dask cluster
+    failed under it; 130 on Ctrl-C (the runs in flight are finished and stored; rerunning
+    resumes)."""
+    from .studies.runner import StudyClusterError, StudyInterrupted, run_study
 
     problems: list[str] = []
     if workers is not None and workers < 1:
@@ -612,8 +616,19 @@ def study_run(
                         "tcp://HOST:PORT")  # fmt: skip
     if problems:
         _bad_input(problems)
-    s = run_study(study_file, out, workers=workers, scheduler=scheduler, restart=restart,
-                  progress=not quiet)  # fmt: skip
+    try:
+        s = run_study(study_file, out, workers=workers, scheduler=scheduler, restart=restart,
+                      progress=not quiet)  # fmt: skip
+    except StudyInterrupted as e:
+        typer.secho(f"study: {e}", fg=typer.colors.YELLOW, err=True)
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    except KeyboardInterrupt:  # while planning: the store holds a whole plan or nothing
+        typer.secho("study: interrupted before any run started; nothing new was stored",
+                    fg=typer.colors.YELLOW, err=True)  # fmt: skip
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    except StudyClusterError as e:
+        typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(code=EXIT_RUN_FAILED) from None
     typer.echo(
         f"study: {s.n_planned} runs, {s.n_ok} ok, {s.n_failed} failed ({s.n_run} run now, "
         f"{s.n_already_done} done before) in {s.wall_time_s:.1f} s; results in "
@@ -657,6 +672,37 @@ def study_export(
         if path is not None:
             n = fn(directory, path)
             typer.echo(f"wrote {path}: {n} rows")
+
+
+@study_app.command("report", short_help="An HTML report of a study, with its figures as PNG.")
+@_guard
+def study_report(
+    directory: str = typer.Argument(..., metavar="DIR", help="A study folder."),
+    out: str = _out_option(None, "Report folder (default: DIR/report; replaced atomically).",
+                           metavar="REPORT_DIR"),  # fmt: skip
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Write REPORT_DIR/report.html and the same figures as PNG: robustness curves of each
+    metric against each factor (median and interquartile band per controller), distributions
+    per controller, failure and saturation rates, the worst runs with their 'tdsmc study
+    rerun' commands, the study's configuration, seeds and versions; the tables as CSV. Reads
+    the store only (no simulation); a study still running or interrupted gets a report of the
+    rows stored so far."""
+    from .io import output_dir_problems
+
+    out = out if isinstance(out, str) else str(Path(directory) / "report")
+    problems = output_dir_problems(out, "--out")
+    if not (Path(directory) / "study.db").is_file():
+        problems.append(f"DIR: got {directory!r}; expected a study folder (with study.db)")
+    if problems:
+        _bad_input(problems)
+    from .report.study import write_study_report
+
+    if not quiet:
+        typer.echo("study report: drawing the figures", err=True)
+    final = write_study_report(directory, out)
+    files = sorted(p.name for p in Path(final).iterdir())
+    _say_written(Path(final), files)
 
 
 @study_app.command("rerun", short_help="Rerun one row of a study as an ordinary run folder.")

@@ -5,8 +5,11 @@ Tables:
 * ``study`` (one row): the study file's text and hash, the base scenario's TOML, the factor
   paths, the number of joints, the tdsmc version and the creation time;
 * ``planned``: one row per run, written once in one transaction when the study starts
-  (``run_id`` PRIMARY KEY, ``condition``, ``controller``, ``seed``, the factor values as JSON
-  in ``factors`` and one column per factor named by its dotted path);
+  (``run_id`` PRIMARY KEY, ``condition``, ``controller``, ``seed``, the factor values that
+  apply to the run as JSON in ``factors``, the controller's full parameters as JSON in
+  ``controller_params`` when the study sets any of its fields (NULL: its default gains), and
+  one column per factor named by its dotted path, NULL in the rows of the other controllers
+  for a controller factor);
 * ``results``: one row per finished run (``run_id`` PRIMARY KEY REFERENCES ``planned``),
   ``status``, ``message``, ``t_stop`` and every metric (:data:`metric_columns`), each inserted in
   its own transaction with ``INSERT ... ON CONFLICT(run_id) DO NOTHING``.
@@ -22,8 +25,6 @@ import math
 import sqlite3
 import time
 from pathlib import Path
-
-import numpy as np
 
 from ..io import dumps_strict
 
@@ -51,21 +52,27 @@ def _q(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
-def result_row(res, n_dof: int) -> dict:
+def result_row(res, n_dof: int, scenario=None) -> dict:
     """The stored values of a :class:`~tdsmc.result.Result`: status, message, t_stop and every
-    metric (``None`` where a value does not exist)."""
-    m = res.metrics()
-    with np.errstate(all="ignore"):
-        peak = (np.max(np.abs(res.tau_applied), axis=0) if len(res.t)
-                else np.full(n_dof, np.nan))  # fmt: skip
-    m["peak_torque"] = [float(x) if math.isfinite(x) else None for x in peak]
+    metric (``None`` where a value does not exist): those of ``res.metrics()`` and the peak
+    torque, computed in one compiled pass (:func:`tdsmc.metrics.run_measures`, the same values
+    bit for bit). ``scenario``: the run's scenario, if at hand (else parsed from ``res``)."""
+    from ..metrics import run_measures
+
+    sc = res.scenario if scenario is None else scenario
+    w = sc.metrics.rmse_window_s
+    m = run_measures(res.t, res.q, res.q_ref, res.tau_cmd, res.tau_applied, sc.tau_max_array(),
+                     rmse_window=(float(w[0]), float(w[1])), dt=sc.time.sample_time_s,
+                     tol=sc.metrics.convergence_tol_rad,
+                     cutoff_hz=sc.metrics.chattering_cutoff_hz)  # fmt: skip
     row = {"status": res.status, "message": res.message, "t_stop": res.t_stop}
     for name in PER_JOINT:
         vals = m[name]
         for j in range(n_dof):
-            row[f"{name}_{j + 1}"] = vals[j]
-    for name in SCALARS:
-        row[name] = m[name]
+            v = float(vals[j])
+            row[f"{name}_{j + 1}"] = v if math.isfinite(v) else None
+    w_s = res.wall_time_s
+    row["wall_time_s"] = float(w_s) if w_s is not None and math.isfinite(w_s) else None
     return row
 
 
@@ -172,7 +179,8 @@ class Store:
             )
             con.execute(
                 "CREATE TABLE planned (run_id TEXT PRIMARY KEY, condition INTEGER NOT NULL, "
-                f"controller TEXT NOT NULL, seed INTEGER NOT NULL, factors TEXT NOT NULL{fcols})"
+                f"controller TEXT NOT NULL, seed INTEGER NOT NULL, factors TEXT NOT NULL, "
+                f"controller_params TEXT{fcols})"
             )
             con.execute(
                 "CREATE TABLE results (run_id TEXT PRIMARY KEY REFERENCES planned(run_id), "
@@ -183,11 +191,15 @@ class Store:
                 (study.text, study.hash, study.base_toml, json.dumps(paths), n, version,
                  time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
             )  # fmt: skip
-            marks = ", ".join("?" * (5 + len(paths)))
+            marks = ", ".join("?" * (6 + len(paths)))
+            cp = plan.controller_params
             con.executemany(
                 f"INSERT INTO planned VALUES ({marks})",
                 [(r.run_id, r.condition, r.controller, r.seed,
-                  dumps_strict(r.values, indent=None), *(_cell(r.values[p]) for p in paths))
+                  dumps_strict(r.values, indent=None),
+                  dumps_strict(cp[r.run_id].model_dump(mode="json"), indent=None)
+                  if r.run_id in cp else None,
+                  *(_cell(r.values.get(p)) for p in paths))
                  for r in plan.runs],
             )  # fmt: skip
             con.execute("COMMIT")
