@@ -232,7 +232,8 @@ def simulate(
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
-        ctrl = _collect(problems, controller_for, sc, ctrl if params else ctrl.name)
+        given = params is not None or not isinstance(controller, str)  # parameters, not a name
+        ctrl = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
     if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
         try:
             ctrl.pack(sc.n_dof, sc.time.sample_time_s, sc.tau_max_array())
