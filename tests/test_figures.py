@@ -36,10 +36,12 @@ def short_scenario():
 @pytest.fixture(scope="module")
 def ctx():
     sc = short_scenario()
-    c = R._Ctx(scenario=sc, plants=("closed-form", "mujoco"), controllers=PAPER_CONTROLLERS)
+    c = R.ReproductionData(
+        scenario=sc, plants=("closed-form", "mujoco"), controllers=PAPER_CONTROLLERS
+    )
     c.runs = R._simulate_all(sc, c.controllers, c.plants, R._make_progress(False), None)
     c.metrics = {k: r.metrics() for k, r in c.runs.items()}
-    R._analyse(c)
+    R.analyse(c)
     return c
 
 
@@ -48,7 +50,7 @@ def figure(ctx):
     figs = []
 
     def build(name):
-        fig = R._FIGURES[name][0](ctx)
+        fig = R.FIGURES[name][0](ctx)
         figs.append(fig)
         fig.canvas.draw()  # layout and tick labels as in the saved file
         return fig
@@ -247,12 +249,27 @@ def test_every_axis_of_the_touched_figures_has_labels(figure):
             assert ax.get_xlabel() and ax.get_ylabel(), (name, ax.get_title())
 
 
+def _page(ctx, agreement):
+    """report.html of the module's run, rendered from its tables and figure specs (the figures
+    not drawn: empty PNGs)."""
+    from tdsmc.report import engine, reproduction
+
+    figs = [engine.FigureOut(s, {}, b"", 0.0) for s in R.figure_specs(ctx)]
+    timing = dict.fromkeys(("total_s", "simulation_s", "analysis_s", "figures_s", "writing_s"), 0.0)
+    ctx.timing.update(timing)
+    run = {"command_line": "tdsmc reproduce", "seed": ctx.scenario.seed, "versions": {},
+           "controller_params": {c: {} for c in ctx.controllers}}  # fmt: skip
+    tables = R.report_tables(ctx)
+    context = reproduction.page_context(ctx, figs, tables, agreement, run)
+    return tables, engine.render("reproduce.html.j2", **context)
+
+
 def test_captions_and_tables_write_newton_metre_with_a_centred_dot(ctx):
     agreement = R._agreement(ctx)
-    tables, parts = R._tables_and_html(ctx, {nm: b"" for nm in R._FIGURES}, agreement)
-    html = "".join(parts)
+    tables, html = _page(ctx, agreement)
     assert "N.m" not in html and "N·m" in html
     for it in agreement:
         assert "N.m" not in it["text"]
-    for header, _ in tables.values():
-        assert not [h for h in header if "N.m" in str(h)]
+    for t in tables.values():
+        assert not [h for h in t.columns + t.headers if "N.m" in str(h)]
+    assert any("N·m" in str(h) for t in tables.values() for h in t.headers)

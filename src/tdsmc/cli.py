@@ -284,9 +284,9 @@ def _command_line() -> str:
 
 
 def _simulating_text(what: str) -> str:
-    from .report import _kernels_cached
+    from .report.progress import kernels_cached
 
-    if _kernels_cached():
+    if kernels_cached():
         return f"simulating {what}"
     return f"compiling kernels (first run, 10-30 s), then simulating {what}"
 

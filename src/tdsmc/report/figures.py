@@ -1,0 +1,193 @@
+"""Plotting helpers shared by the reports' figures, and the one-run overview of ``tdsmc simulate``.
+
+Every function here draws from data it is given (arrays, a :class:`tdsmc.result.Result`); none
+runs a simulation. The colours and labels of the paper's controllers are the same in every
+report.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+from ..io import atomic_savefig  # noqa: E402
+
+LABELS = {"ntsmc": "NTSMC", "nftsmc": "NFTSMC", "gntsmc": "GNTSMC", "proposed": "Proposed"}
+COLORS = {
+    "ntsmc": "tab:blue",
+    "nftsmc": "tab:orange",
+    "gntsmc": "tab:green",
+    "proposed": "tab:red",
+}
+MT_COLORS = {"MT1": "tab:blue", "MT2": "tab:orange", "MT3": "tab:green"}
+PLANT_LABELS = {"closed-form": "closed-form plant", "mujoco": "MuJoCo plant"}
+
+#: most points per line in full-length plots (zooms are never decimated)
+MAX_POINTS = 2500
+#: buckets of the min-max bands drawn for dense (chattering) series over a whole run
+ENVELOPE_BUCKETS = 800
+
+
+def save_figure(fig, path, dpi=120) -> Path:
+    """Save atomically and close."""
+    p = atomic_savefig(fig, path, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def overview_figure(res):
+    """Tracking error (log scale) and applied torque per joint for one run, every axis labelled
+    with its quantity and unit, the torque limits in the legend."""
+    n = res.q.shape[1]
+    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.4), sharex=True, squeeze=False)
+    tau_max = res.scenario.tau_max_array()
+    for i in range(n):
+        ax = axes[0, i]
+        ax.semilogy(
+            res.t,
+            np.abs(res.e[:, i]) + 1e-16,
+            lw=0.8,
+            label=f"|e{i + 1}| = |q{i + 1} − q{i + 1},d|",
+        )
+        ax.set_title(f"joint {i + 1}: tracking error")
+        ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
+        ax.set_xlabel("t (s)")
+        ax.tick_params(labelbottom=True)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+        ax = axes[1, i]
+        ax.plot(res.t, res.tau_applied[:, i], lw=0.6, label=f"applied τ{i + 1}")
+        ax.axhline(tau_max[i], color="k", ls=":", lw=0.8, label=f"±τ_max = ±{tau_max[i]:g} N·m")
+        ax.axhline(-tau_max[i], color="k", ls=":", lw=0.8)
+        ax.set_title(f"joint {i + 1}: applied torque")
+        ax.set_ylabel(f"τ{i + 1} (N·m)")
+        ax.set_xlabel("t (s)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    rm = ", ".join(f"{v:.2e}" for v in res.rmse)
+    fig.suptitle(
+        f"{res.controller} on {res.plant}: {res.message}; RMSE {res.rmse_window} s = [{rm}] rad"
+    )
+    fig.tight_layout()
+    return fig
+
+
+# ------------------------------------------------------------------------------ small helpers
+
+
+def decimate_minmax(t, y, max_points: int = MAX_POINTS):
+    """At most ~``max_points`` samples of ``y(t)`` keeping each bucket's min and max (in time
+    order), so the drawn envelope of a dense (chattering) signal is the same as undecimated."""
+    t = np.asarray(t)
+    y = np.asarray(y)
+    n = y.shape[0]
+    if n <= max_points:
+        return t, y
+    nb = max(1, max_points // 2)
+    b = int(math.ceil(n / nb))
+    nb = int(math.ceil(n / b))
+    pad = nb * b - n
+    yp = np.concatenate([y, np.full(pad, y[-1])]) if pad else y
+    Y = yp.reshape(nb, b)
+    base = np.arange(nb) * b
+    idx = np.concatenate([base + np.argmin(Y, axis=1), base + np.argmax(Y, axis=1), [0, n - 1]])
+    idx = np.unique(np.minimum(idx, n - 1))
+    return t[idx], y[idx]
+
+
+def intervals(t, mask, merge_gap: float = 0.0) -> list[tuple[float, float]]:
+    """``[(t_start, t_end), ...]`` of the runs of True in ``mask`` (sample times), runs closer
+    than ``merge_gap`` merged."""
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return []
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    starts = np.nonzero(d == 1)[0]
+    ends = np.nonzero(d == -1)[0] - 1
+    out: list[list[float]] = []
+    for s, e in zip(starts, ends, strict=True):
+        if out and t[s] - out[-1][1] <= merge_gap:
+            out[-1][1] = float(t[e])
+        else:
+            out.append([float(t[s]), float(t[e])])
+    return [(a, b) for a, b in out]
+
+
+def _legend_handles(controllers, ref=True):
+    h = [Line2D([], [], color=COLORS[c], lw=1.5, label=LABELS[c]) for c in controllers]
+    if ref:
+        h.insert(0, Line2D([], [], color="k", ls="--", lw=1.2, label="reference"))
+    return h
+
+
+def _log_floor(values, default=1e-12) -> float:
+    v = np.concatenate([np.ravel(x) for x in values]) if values else np.array([])
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size == 0:
+        return default
+    lo = np.percentile(v, 0.5)
+    return float(10.0 ** math.floor(math.log10(max(lo, 1e-15))))
+
+
+def _line(ax, t, y, **kw):
+    """A long series, min/max-decimated to at most MAX_POINTS points."""
+    tt, yy = decimate_minmax(t, y)
+    return ax.plot(tt, yy, **kw)
+
+
+def _buckets(t, y, n_buckets):
+    n = len(y)
+    b = max(1, int(math.ceil(n / n_buckets)))
+    nb = int(math.ceil(n / b))
+    pad = nb * b - n
+    yp = np.concatenate([y, np.full(pad, y[-1])]) if pad else y
+    Y = yp.reshape(nb, b)
+    tc = t[np.minimum(np.arange(nb) * b + b // 2, n - 1)]
+    return tc, Y.min(axis=1), Y.max(axis=1)
+
+
+def _envelope(
+    ax, t, y, color, n_buckets=ENVELOPE_BUCKETS, alpha=0.35, upper=True, lw=0.9, zorder=2
+):
+    """A dense (chattering) series over a long span: its per-bucket min..max band (what a
+    line of every sample would fill), plus the per-bucket maximum as a line when ``upper``."""
+    t = np.asarray(t)
+    y = np.asarray(y)
+    if len(y) <= 2 * n_buckets:
+        return ax.plot(t, y, color=color, lw=lw, zorder=zorder)
+    tc, lo, hi = _buckets(t, y, n_buckets)
+    ax.fill_between(tc, lo, hi, color=color, alpha=alpha, lw=0, zorder=zorder)
+    if upper:
+        ax.plot(tc, hi, color=color, lw=lw, zorder=zorder)
+    else:  # the band's edges, so that a narrow band (a smooth signal) stays visible
+        ax.plot(tc, hi, color=color, lw=0.5 * lw, zorder=zorder)
+        ax.plot(tc, lo, color=color, lw=0.5 * lw, zorder=zorder)
+
+
+def _shade(ax, ivs, color="0.5", alpha=0.18, label=None):
+    for k, (a, b) in enumerate(ivs):
+        ax.axvspan(
+            a,
+            b if b > a else a + 1e-3,
+            color=color,
+            alpha=alpha,
+            lw=0,
+            label=label if k == 0 else None,
+        )
+
+
+def _zoom_window(ivs, t_end, min_pad=0.02, max_len=None):
+    """A window around the first cluster of intervals."""
+    a, b = ivs[0]
+    pad = max(min_pad, 0.25 * (b - a))
+    lo, hi = max(0.0, a - pad), min(t_end, b + pad)
+    if max_len is not None and hi - lo > max_len:
+        hi = lo + max_len
+    return lo, hi

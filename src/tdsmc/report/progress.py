@@ -1,0 +1,106 @@
+"""Progress of a long command on stderr: a rich bar on a terminal, one line per stage in a pipe
+or a log, nothing when disabled; and whether numba's cache holds compiled kernels (a cold
+start compiles them, which the progress says)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+
+class _NullProgress:
+    def add_task(self, *a, **k):
+        return 0
+
+    def advance(self, *a, **k):
+        pass
+
+    def update(self, *a, **k):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+class _PlainProgress:
+    """Progress for a pipe or a log: one line per stage on stderr (``tdsmc: <stage> k/n``)."""
+
+    def __init__(self, stream=None) -> None:
+        self._stream = stream
+        self._tasks: dict[int, list] = {}  # id -> [description, total, completed]
+        self._last = None
+        self._t0 = time.perf_counter()
+
+    def add_task(self, description, total=None, **k):
+        tid = len(self._tasks)
+        self._tasks[tid] = [description, total, 0]
+        self._emit(tid)
+        return tid
+
+    def advance(self, task, advance=1):
+        self._tasks[task][2] += advance
+        self._emit(task)
+
+    def update(self, task, description=None, completed=None, advance=None, **k):
+        t = self._tasks[task]
+        if description is not None:
+            t[0] = description
+        if completed is not None:
+            t[2] = completed
+        if advance is not None:
+            t[2] += advance
+        self._emit(task)
+
+    def _emit(self, task):
+        desc, total, done = self._tasks[task]
+        count = f" {done:g}/{total:g}" if total is not None and total > 1 else ""
+        line = f"tdsmc: {desc}{count}"
+        if line == self._last:
+            return
+        self._last = line
+        stream = self._stream or sys.stderr
+        print(f"{line} [{time.perf_counter() - self._t0:.1f} s]", file=stream, flush=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache for this source tree holds compiled kernels (a cold start compiles
+    them: 10-30 s, with no output of its own, so the progress says so)."""
+    import os
+
+    d = os.environ.get("NUMBA_CACHE_DIR")
+    if not d:
+        from .._jit import cache_dir
+
+        d = cache_dir()
+    return any(Path(d).rglob("*.nbi"))
+
+
+def make_progress(enabled: bool):
+    """A rich progress bar on stderr when it is a terminal, one line per stage when it is not
+    (a pipe, a log file), nothing when not ``enabled``."""
+    if not enabled:
+        return _NullProgress()
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        return _PlainProgress()
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    )
