@@ -1146,64 +1146,14 @@ def _set_path(data: Any, parts: list[str], value: Any, full: str) -> Any:
 # --------------------------------------------------------------------------------- TOML writer
 
 
-def _toml_str(s: str) -> str:
-    out = ['"']
-    for ch in s:
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif ch == "\n":
-            out.append("\\n")
-        elif ch == "\t":
-            out.append("\\t")
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04X}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write non-finite float {v!r} to TOML")
-        return repr(v)  # shortest round-trip repr; always TOML-valid for finite floats
-    if isinstance(v, str):
-        return _toml_str(v)
-    if isinstance(v, BaseModel):
-        inner = ", ".join(f"{k} = {_toml_value(getattr(v, k))}" for k in type(v).model_fields)
-        return "{ " + inner + " }"
-    if isinstance(v, (tuple, list)):
-        if v and isinstance(v[0], BaseModel):
-            return "[\n" + "".join(f"    {_toml_value(x)},\n" for x in v) + "]"
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def _to_toml(s: Scenario) -> str:
-    lines = ["# tdsmc scenario (written by Scenario.to_toml)"]
-    sections = []
-    for key in type(s).model_fields:
-        v = getattr(s, key)
-        if v is None:  # an optional section or field left out (TOML has no null)
-            continue
-        if isinstance(v, BaseModel):
-            sections.append((key, v))
-        else:
-            lines.append(f"{key} = {_toml_value(v)}")
-    for key, sec in sections:
-        lines.append("")
-        lines.append(f"[{key}]")
-        for k in type(sec).model_fields:
-            if getattr(sec, k) is not None:
-                lines.append(f"{k} = {_toml_value(getattr(sec, k))}")
-    return "\n".join(lines) + "\n"
+    """The scenario as TOML (``tomli_w``): the top-level fields, then one table per section;
+    fields not set (``None``) are left out (TOML has no null). Every number is finite (the
+    fields' validation), so the text loads back to an equal scenario."""
+    import tomli_w
+
+    data = s.model_dump(mode="python", exclude_none=True)
+    return "# tdsmc scenario (written by Scenario.to_toml)\n" + tomli_w.dumps(data)
 
 
 # ------------------------------------------------------------------------------------- loading
