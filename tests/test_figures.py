@@ -273,3 +273,18 @@ def test_captions_and_tables_write_newton_metre_with_a_centred_dot(ctx):
     for t in tables.values():
         assert not [h for h in t.columns + t.headers if "N.m" in str(h)]
     assert any("N·m" in str(h) for t in tables.values() for h in t.headers)
+
+
+def test_page_escapes_the_scenario_name_and_description(ctx):
+    """The page is rendered with autoescape: a scenario's own text never becomes markup."""
+    import dataclasses
+
+    evil = ctx.scenario.with_overrides(
+        {"name": "<script>alert(1)</script>", "description": 'a <b>bold</b> & "quoted" claim'}
+    )
+    other = dataclasses.replace(ctx, scenario=evil, timing=dict(ctx.timing))
+    agreement = R._agreement(ctx)
+    _, html = _page(other, agreement)
+    assert "<script>" not in html and "<b>bold</b>" not in html
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "a &lt;b&gt;bold&lt;/b&gt; &amp; &#34;quoted&#34; claim" in html

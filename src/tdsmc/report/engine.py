@@ -219,6 +219,10 @@ def draw_figures(
     """Draw every spec from ``data``, write ``out_dir/<name>.<format>`` for each format
     (atomically) and return the :class:`FigureOut` list in the order of ``specs``.
 
+    Each figure is saved as drawn except for :func:`lighten` (no minor ticks on log axes of
+    two decades or more); the first format fixes the layout, the others reuse it (the PDF has
+    the PNG's layout). PNG at ``dpi``, PDF at ``pdf_dpi`` (for rasterized dense lines).
+
     ``workers``: processes (default: one per CPU, at most :data:`MAX_WORKERS`; forked, so the
     data is shared, not pickled; Linux only, else 1). ``progress(figure_out)`` is called in this
     process as each figure is done. Raises :class:`FigureError` naming the first figure that
