@@ -15,6 +15,7 @@ import tdsmc
 from tdsmc import gains, plant, sim
 from tdsmc.cli import app
 from tdsmc.controllers import ControllerError, ProposedParams
+from tdsmc.robots import rbd
 from tdsmc.scenario import Scenario, ScenarioError
 
 runner = CliRunner()
@@ -249,8 +250,9 @@ def test_plant_uncertainty_reaches_the_plant_only(arms):
         assert np.array_equal(b.q, again.q) and np.array_equal(b.tau_cmd, again.tau_cmd)
     # the nominal model the baselines get is the robot as described
     li = sim.prepare(heavy, sim.controller_for(heavy, "ntsmc"))
-    assert li.nominal_data[0][5].tolist() == list(heavy.robot_info().rbd.mass)
-    assert li.plant_model[0][5][-1] == pytest.approx(heavy.robot_info().rbd.mass[-1] + 2.0)
+    mass = rbd.MASS_COL  # the model tables' mass column
+    assert li.nominal_data[0][:, mass].tolist() == list(heavy.robot_info().rbd.mass)
+    assert li.plant_model[0][-1, mass] == pytest.approx(heavy.robot_info().rbd.mass[-1] + 2.0)
 
 
 def test_true_plant_payload_matches_pinocchio(arms):

@@ -25,8 +25,8 @@ import numpy as np
 
 from ._jit import njit, njit_inline
 from .robots import fara_at2 as _fara
+from .robots import rbd as _rbd
 from .robots.fara_at2 import as3
-from .robots.rbd import aba_into as _rbd_aba
 
 
 @njit
@@ -236,32 +236,39 @@ def rk4_substeps_tabulated(k, q, qd, tau_applied, h, substeps, rp, viscous, coul
 # preallocated arrays. ``model`` is the tuple :func:`tree_plant_data` builds.
 
 #: rows of the scratch array of :func:`tree_plant_data`
-(_R_U, _R_K1, _R_K2, _R_K3, _R_K4, _R_V2, _R_V3, _R_V4, _R_Q) = range(9)
-N_SCRATCH = 9
+(_R_K1, _R_K2, _R_K3, _R_V2, _R_V3) = range(5)
+N_SCRATCH = 5
+
+_WQ, _WQD, _WIN, _WOUT = _rbd.WORK_Q, _rbd.WORK_QD, _rbd.WORK_IN, _rbd.WORK_OUT
 
 
 def tree_plant_data(rbd_model) -> tuple:
     """``(rb, work, scratch)``: the arrays of :func:`rk4_substeps_tree` for an
     :class:`~tdsmc.robots.rbd.RBDModel` (fresh work arrays: one per concurrent run)."""
-    from .robots import rbd
-
     n = rbd_model.n_dof
-    return (rbd_model.arrays(), rbd.make_work(rbd_model), np.zeros((N_SCRATCH, n)))
+    return (rbd_model.arrays(), _rbd.make_work(rbd_model), np.zeros((N_SCRATCH, n)))
 
 
 @njit_inline
-def _accel_tree(rb, work, q, v, tau, dist, k, j, s, viscous, coulomb, u, out):
-    """qdd of eq. (25) into ``out`` (ABA), with tau_d read from ``dist[k, j, s]``."""
-    n = q.shape[0]
+def _accel_tree(rb, work, tau, dist, k, j, s, viscous, coulomb):
+    """qdd of eq. (25) at the RK4 stage state held in ``work``'s q, qd columns, into its output
+    column (ABA, :func:`tdsmc.robots.rbd.aba_in_work`), with tau_d read from ``dist[k, j, s]``."""
+    n = rb.shape[0]
     for i in range(n):
-        u[i] = tau[i] - dist[k, j, s, i] - _friction1(v[i], viscous[i], coulomb[i])
-    _rbd_aba(rb, q, v, u, out, work)
+        work[i, _WIN] = tau[i] - dist[k, j, s, i] - _friction1(work[i, _WQD], viscous[i],
+                                                               coulomb[i])  # fmt: skip
+    _rbd.aba_in_work(rb, work)
 
 
 @njit_inline
 def rk4_substeps_tree(k, q, qd, tau_applied, h, substeps, model, viscous, coulomb, dist):
     """``substeps`` RK4 steps of eq. (25) for sample ``k`` on a compiled tree (``model`` from
-    :func:`tree_plant_data`), ``q, qd`` advanced in place; the tableau of :func:`_rk4`."""
+    :func:`tree_plant_data`), ``q, qd`` advanced in place; the tableau of :func:`_rk4`.
+
+    Each stage's state is written straight into the work buffer's joint columns, where the ABA
+    reads it, and its acceleration read from the output column: the compiled ABA is called with
+    two arrays (the model table and the work buffer) and no views are made.
+    """
     rb = model[0]
     work = model[1]
     sc = model[2]
@@ -269,27 +276,37 @@ def rk4_substeps_tree(k, q, qd, tau_applied, h, substeps, model, viscous, coulom
     hh = 0.5 * h
     h6 = h / 6.0
     for j in range(substeps):
-        _accel_tree(rb, work, q, qd, tau_applied, dist, k, j, 0, viscous, coulomb, sc[_R_U],
-                    sc[_R_K1])  # fmt: skip
         for i in range(n):
-            sc[_R_Q, i] = q[i] + hh * qd[i]
-            sc[_R_V2, i] = qd[i] + hh * sc[_R_K1, i]
-        _accel_tree(rb, work, sc[_R_Q], sc[_R_V2], tau_applied, dist, k, j, 1, viscous, coulomb,
-                    sc[_R_U], sc[_R_K2])  # fmt: skip
+            work[i, _WQ] = q[i]
+            work[i, _WQD] = qd[i]
+        _accel_tree(rb, work, tau_applied, dist, k, j, 0, viscous, coulomb)
         for i in range(n):
-            sc[_R_Q, i] = q[i] + hh * sc[_R_V2, i]
-            sc[_R_V3, i] = qd[i] + hh * sc[_R_K2, i]
-        _accel_tree(rb, work, sc[_R_Q], sc[_R_V3], tau_applied, dist, k, j, 1, viscous, coulomb,
-                    sc[_R_U], sc[_R_K3])  # fmt: skip
+            k1 = work[i, _WOUT]
+            v2 = qd[i] + hh * k1
+            sc[_R_K1, i] = k1
+            sc[_R_V2, i] = v2
+            work[i, _WQ] = q[i] + hh * qd[i]
+            work[i, _WQD] = v2
+        _accel_tree(rb, work, tau_applied, dist, k, j, 1, viscous, coulomb)
         for i in range(n):
-            sc[_R_Q, i] = q[i] + h * sc[_R_V3, i]
-            sc[_R_V4, i] = qd[i] + h * sc[_R_K3, i]
-        _accel_tree(rb, work, sc[_R_Q], sc[_R_V4], tau_applied, dist, k, j, 2, viscous, coulomb,
-                    sc[_R_U], sc[_R_K4])  # fmt: skip
+            k2 = work[i, _WOUT]
+            v3 = qd[i] + hh * k2
+            sc[_R_K2, i] = k2
+            sc[_R_V3, i] = v3
+            work[i, _WQ] = q[i] + hh * sc[_R_V2, i]
+            work[i, _WQD] = v3
+        _accel_tree(rb, work, tau_applied, dist, k, j, 1, viscous, coulomb)
         for i in range(n):
-            q[i] = q[i] + h6 * (qd[i] + 2.0 * sc[_R_V2, i] + 2.0 * sc[_R_V3, i] + sc[_R_V4, i])
-            qd[i] = qd[i] + h6 * (sc[_R_K1, i] + 2.0 * sc[_R_K2, i] + 2.0 * sc[_R_K3, i]
-                                  + sc[_R_K4, i])  # fmt: skip
+            k3 = work[i, _WOUT]
+            sc[_R_K3, i] = k3
+            work[i, _WQ] = q[i] + h * sc[_R_V3, i]
+            work[i, _WQD] = qd[i] + h * k3
+        _accel_tree(rb, work, tau_applied, dist, k, j, 2, viscous, coulomb)
+        for i in range(n):
+            v4 = work[i, _WQD]
+            k4 = work[i, _WOUT]
+            q[i] = q[i] + h6 * (qd[i] + 2.0 * sc[_R_V2, i] + 2.0 * sc[_R_V3, i] + v4)
+            qd[i] = qd[i] + h6 * (sc[_R_K1, i] + 2.0 * sc[_R_K2, i] + 2.0 * sc[_R_K3, i] + k4)
 
 
 def true_plant(robot, uncertainty):

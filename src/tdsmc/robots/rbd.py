@@ -1,8 +1,8 @@
 """Compiled rigid-body dynamics of any serial (tree) arm: CRBA, RNEA and ABA in numba.
 
 The model is plain arrays extracted once from a Pinocchio model (:func:`from_pinocchio`), held
-by the frozen, picklable :class:`RBDModel`; :meth:`RBDModel.arrays` gives the tuple ``rb`` the
-compiled functions take. Every compiled function writes into caller-provided arrays and a work
+by the frozen, picklable :class:`RBDModel`; :meth:`RBDModel.arrays` gives the model table ``rb``
+(one float64 array, a row per body) the compiled functions take. Every compiled function writes into caller-provided arrays and a work
 buffer from :func:`make_work`, and allocates nothing, so it can run inside a compiled closed
 loop (160,000 forward-dynamics calls for a 20 s run at 1 kHz with 2 RK4 substeps).
 
@@ -22,9 +22,17 @@ and C-contiguous, vectors of length ``n = model.n_dof``)::
     aba_into(rb, q, qd, tau, qdd_out, work)    qdd_out (n,) <- M^-1 (tau - C qd - G)  (ABA)
     fd_crba_into(rb, q, qd, tau, qdd_out, work)  the same qdd by CRBA + Cholesky + RNEA bias
 
+and the same algorithms on joint vectors held in columns of the work buffer (row ``i`` joint
+``i``; inputs ``WORK_Q``, ``WORK_QD``, ``WORK_IN``, result in ``WORK_OUT``), which is what the
+functions above copy their vectors into, and what a compiled loop calls directly::
+
+    aba_in_work(rb, work)                      WORK_OUT <- qdd   (WORK_IN: tau)
+    rnea_in_work(rb, work, use_qd, use_qdd)    WORK_OUT <- tau   (WORK_IN: qdd)
+    crba_in_work(rb, work, M_out)              M_out <- M(q)
+
 They do no shape checks (compiled code must not raise): the caller checks shapes once at the
 public boundary, e.g. with :func:`check_arrays` (the :class:`~tdsmc.robots.loader.Robot` facade
-does). ``qdd_out`` may not alias ``tau``; the other outputs may not alias the inputs.
+does). Outputs may alias inputs (the vectors are copied into the work buffer first).
 
 Conventions (Featherstone's, angular part first; they are internal, the results are joint-space):
 
@@ -44,6 +52,12 @@ never as 6x6 products; rigid inertias are kept as (m, m c, I); CRBA and RNEA wor
 frames, with joint subspaces applied as axis dot products; the ABA works in world axes about
 the world origin (as Pinocchio's own ``aba``): each body's rigid inertia is transformed once,
 articulated inertias (upper triangles of symmetric 6x6) then add up without transforms.
+The kind of each joint (revolute about a +-axis of its frame, about any axis, prismatic) is
+chosen once, when the table is built; a joint about a frame axis costs 12 products and no
+Rodrigues formula, and its world subspace is a column of the body's rotation. No fastmath
+and no fused multiply-add (numba emits separate IEEE multiplies and adds; LLVM does not
+contract them without fastmath flags), so the results are the same bits on any x86-64/ARM
+with the same libm.
 """
 
 from __future__ import annotations
@@ -59,9 +73,27 @@ from .._jit import njit, njit_inline
 REVOLUTE = 0
 PRISMATIC = 1
 
+# columns of the model table ``rb`` (:meth:`RBDModel.arrays`), one row per body
+PARENT_COL = 0  # parent index (-1: the base), as a float
+KIND_COL = 1  # joint kind, chosen once when the table is built: _RX, _RY, _RZ, _RA or _PR
+SIGN_COL = 2  # +-1: the sign of an axis-aligned revolute joint's axis (_RX, _RY, _RZ)
+AXIS_COL = 3  # 3: unit axis in the joint frame
+ROT_COL = 6  # 9: placement rotation (child -> parent at q = 0), row-major
+TRANS_COL = 15  # 3: placement translation
+MASS_COL = 18
+LEVER_COL = 19  # 3: mass * centre of mass
+INERTIA_COL = 22  # 6: rotational inertia about the frame origin, (00, 01, 02, 11, 12, 22)
+ARMATURE_COL = 28
+GRAVITY_COL = 29  # 3: gravity in the base frame (the same on every row)
+#: Columns of the model table.
+MODEL_COLS = 32
+
+# joint kinds (KIND_COL): revolute about +-x, +-y, +-z of its frame, about any axis, prismatic
+_RX, _RY, _RZ, _RA, _PR = 0, 1, 2, 3, 4
+
 # columns of one body's row in the work buffer
-_T = 0  # joint transform rotation (child -> parent), row-major 3x3
-_P = 9  # joint transform translation (child origin in parent frame)
+_T = 0  # joint transform rotation (child -> parent; ABA: body -> world), row-major 3x3
+_P = 9  # joint transform translation (child origin in parent frame; ABA: in world)
 _V = 12  # spatial velocity (w, v)
 _C = 18  # velocity-product acceleration c (ABA) / acceleration (RNEA)
 _F = 24  # force / bias force pA
@@ -71,9 +103,15 @@ _D = 72  # D = S^T U + armature
 _UU = 73  # u = tau - S^T pA
 _A = 74  # spatial acceleration (ABA pass 3)
 _S = 80  # joint motion subspace in world axes (ABA)
+#: Columns of the joint vectors the ``*_in_work`` functions read and write: q, qd, the third
+#: input (tau for the ABA, qdd for the RNEA) and the output (qdd, tau). Row ``i`` is joint ``i``.
+WORK_Q = 86
+WORK_QD = 87
+WORK_IN = 88
+WORK_OUT = 89
 #: Columns of the per-body part of the work buffer; :func:`make_work` appends ``n + 1`` more
 #: (M of :func:`fd_crba_into` in the first ``n``; the last one is spare).
-WORK_COLS = 86
+WORK_COLS = 90
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,23 +182,20 @@ class RBDModel:
         """Number of joints (= bodies = generalized coordinates)."""
         return len(self.joint_names)
 
-    def arrays(self) -> tuple:
-        """``rb``: the tuple of arrays every compiled function takes first.
+    def arrays(self) -> np.ndarray:
+        """``rb``: the model table every compiled function takes first.
 
-        ``(parent, jtype, axis, rot, trans, mass, lever, inertia, armature, gravity)``.
+        One read-only C-contiguous float64 array of shape ``(n, MODEL_COLS)``, row ``i`` body
+        ``i``: its parent, joint kind and axis, placement, mass, first moment, inertia (upper
+        triangle), armature and gravity (columns ``*_COL``). One array rather than a tuple of
+        ten, so that a compiled call crosses the function boundary with one reference count
+        instead of ten (docs/performance.md). Built once per model.
         """
-        return (
-            self.parent,
-            self.jtype,
-            self.axis,
-            self.rot,
-            self.trans,
-            self.mass,
-            self.lever,
-            self.inertia,
-            self.armature,
-            self.gravity,
-        )
+        table = self.__dict__.get("_table")
+        if table is None:
+            table = _model_table(self)
+            object.__setattr__(self, "_table", table)
+        return table
 
     def replace(self, **changes) -> RBDModel:
         """A copy with some fields changed (validated again), e.g. scaled masses."""
@@ -173,6 +208,36 @@ def make_work(model: RBDModel) -> np.ndarray:
     """The work buffer of the compiled functions for ``model``: zeros, shape (n, WORK_COLS + n + 1)."""
     n = model.n_dof
     return np.zeros((n, WORK_COLS + n + 1))
+
+
+def _model_table(model: RBDModel) -> np.ndarray:
+    """The model table of :meth:`RBDModel.arrays` (joint kinds chosen here, once)."""
+    n = model.n_dof
+    t = np.zeros((n, MODEL_COLS))
+    for i in range(n):
+        ax = model.axis[i]
+        kind, sign = _RA, 1.0
+        if model.jtype[i] == PRISMATIC:
+            kind = _PR
+        else:
+            for k in range(3):
+                others = [ax[m] for m in range(3) if m != k]
+                if others == [0.0, 0.0] and abs(ax[k]) == 1.0:
+                    kind, sign = (_RX, _RY, _RZ)[k], float(ax[k])
+        I = model.inertia[i]
+        t[i, PARENT_COL] = model.parent[i]
+        t[i, KIND_COL] = kind
+        t[i, SIGN_COL] = sign
+        t[i, AXIS_COL : AXIS_COL + 3] = ax
+        t[i, ROT_COL : ROT_COL + 9] = model.rot[i].reshape(-1)
+        t[i, TRANS_COL : TRANS_COL + 3] = model.trans[i]
+        t[i, MASS_COL] = model.mass[i]
+        t[i, LEVER_COL : LEVER_COL + 3] = model.lever[i]
+        t[i, INERTIA_COL : INERTIA_COL + 6] = I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]
+        t[i, ARMATURE_COL] = model.armature[i]
+        t[i, GRAVITY_COL : GRAVITY_COL + 3] = model.gravity
+    t.flags.writeable = False
+    return t
 
 
 def check_arrays(model: RBDModel, work: np.ndarray, *vectors: np.ndarray, matrix=None) -> None:
@@ -310,74 +375,70 @@ def _cross(ax, ay, az, bx, by, bz):
 
 
 @njit_inline
-def _joint_transforms(rb, q, work):
-    """Fill each body's joint transform (rotation child->parent, translation) into ``work``."""
-    parent, jtype, axis, rot, trans = rb[0], rb[1], rb[2], rb[3], rb[4]
-    n = parent.shape[0]
+def _local_transform(rb, i, qi):
+    """Joint ``i``'s transform at ``q_i`` (child -> parent): ``placement * M_joint(q_i)``, as
+    ``(r00, r01, ..., r22, px, py, pz)`` (rotation row-major, translation), by the joint's kind.
+
+    About a frame axis (``+-x``, ``+-y``, ``+-z``) the rotation is the placement's with two
+    columns mixed by ``c = cos q``, ``s = +-sin q`` (12 products); about any other axis it is
+    ``P R(q)`` with Rodrigues' ``R``; a prismatic joint moves the translation along ``P a``.
+    """
+    r = ROT_COL
+    p00, p01, p02 = rb[i, r], rb[i, r + 1], rb[i, r + 2]
+    p10, p11, p12 = rb[i, r + 3], rb[i, r + 4], rb[i, r + 5]
+    p20, p21, p22 = rb[i, r + 6], rb[i, r + 7], rb[i, r + 8]
+    lx, ly, lz = rb[i, TRANS_COL], rb[i, TRANS_COL + 1], rb[i, TRANS_COL + 2]
+    kind = rb[i, KIND_COL]
+    if kind == _PR:
+        ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+        return (p00, p01, p02, p10, p11, p12, p20, p21, p22,
+                lx + qi * (p00 * ax + p01 * ay + p02 * az),
+                ly + qi * (p10 * ax + p11 * ay + p12 * az),
+                lz + qi * (p20 * ax + p21 * ay + p22 * az))  # fmt: skip
+    c = math.cos(qi)
+    s = rb[i, SIGN_COL] * math.sin(qi)  # sin(-q) = -sin(q): an axis -e_k turns by -q about e_k
+    if kind == _RZ:
+        return (c * p00 + s * p01, c * p01 - s * p00, p02,
+                c * p10 + s * p11, c * p11 - s * p10, p12,
+                c * p20 + s * p21, c * p21 - s * p20, p22, lx, ly, lz)  # fmt: skip
+    if kind == _RY:
+        return (c * p00 - s * p02, p01, s * p00 + c * p02,
+                c * p10 - s * p12, p11, s * p10 + c * p12,
+                c * p20 - s * p22, p21, s * p20 + c * p22, lx, ly, lz)  # fmt: skip
+    if kind == _RX:
+        return (p00, c * p01 + s * p02, c * p02 - s * p01,
+                p10, c * p11 + s * p12, c * p12 - s * p11,
+                p20, c * p21 + s * p22, c * p22 - s * p21, lx, ly, lz)  # fmt: skip
+    # any axis a: Rodrigues, Rj = c I + s [a]x + t a a^T
+    ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+    t = 1.0 - c
+    r00 = c + t * ax * ax
+    r01 = t * ax * ay - s * az
+    r02 = t * ax * az + s * ay
+    r10 = t * ay * ax + s * az
+    r11 = c + t * ay * ay
+    r12 = t * ay * az - s * ax
+    r20 = t * az * ax - s * ay
+    r21 = t * az * ay + s * ax
+    r22 = c + t * az * az
+    return (p00 * r00 + p01 * r10 + p02 * r20, p00 * r01 + p01 * r11 + p02 * r21,
+            p00 * r02 + p01 * r12 + p02 * r22,
+            p10 * r00 + p11 * r10 + p12 * r20, p10 * r01 + p11 * r11 + p12 * r21,
+            p10 * r02 + p11 * r12 + p12 * r22,
+            p20 * r00 + p21 * r10 + p22 * r20, p20 * r01 + p21 * r11 + p22 * r21,
+            p20 * r02 + p21 * r12 + p22 * r22, lx, ly, lz)  # fmt: skip
+
+
+@njit_inline
+def _joint_transforms(rb, work):
+    """Fill each body's joint transform (rotation child->parent, translation) into ``work``,
+    at the joint positions of its ``WORK_Q`` column."""
+    n = rb.shape[0]
     for i in range(n):
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        if jtype[i] == REVOLUTE and ax == 0.0 and ay == 0.0 and az == 1.0:
-            # about z: T = P Rz, 12 products instead of the 27 + Rodrigues below
-            s = math.sin(q[i])
-            c = math.cos(q[i])
-            for a in range(3):
-                p0 = rot[i, a, 0]
-                p1 = rot[i, a, 1]
-                work[i, _T + 3 * a] = c * p0 + s * p1
-                work[i, _T + 3 * a + 1] = c * p1 - s * p0
-                work[i, _T + 3 * a + 2] = rot[i, a, 2]
-                work[i, _P + a] = trans[i, a]
-        elif jtype[i] == REVOLUTE and ax == 0.0 and ay == 1.0 and az == 0.0:
-            s = math.sin(q[i])
-            c = math.cos(q[i])
-            for a in range(3):
-                p0 = rot[i, a, 0]
-                p2 = rot[i, a, 2]
-                work[i, _T + 3 * a] = c * p0 - s * p2
-                work[i, _T + 3 * a + 1] = rot[i, a, 1]
-                work[i, _T + 3 * a + 2] = s * p0 + c * p2
-                work[i, _P + a] = trans[i, a]
-        elif jtype[i] == REVOLUTE and ax == 1.0 and ay == 0.0 and az == 0.0:
-            s = math.sin(q[i])
-            c = math.cos(q[i])
-            for a in range(3):
-                p1 = rot[i, a, 1]
-                p2 = rot[i, a, 2]
-                work[i, _T + 3 * a] = rot[i, a, 0]
-                work[i, _T + 3 * a + 1] = c * p1 + s * p2
-                work[i, _T + 3 * a + 2] = c * p2 - s * p1
-                work[i, _P + a] = trans[i, a]
-        elif jtype[i] == REVOLUTE:
-            s = math.sin(q[i])
-            c = math.cos(q[i])
-            t = 1.0 - c
-            # Rodrigues: Rj = c I + s [a]x + t a a^T
-            r00 = c + t * ax * ax
-            r01 = t * ax * ay - s * az
-            r02 = t * ax * az + s * ay
-            r10 = t * ay * ax + s * az
-            r11 = c + t * ay * ay
-            r12 = t * ay * az - s * ax
-            r20 = t * az * ax - s * ay
-            r21 = t * az * ay + s * ax
-            r22 = c + t * az * az
-            for a in range(3):
-                p0 = rot[i, a, 0]
-                p1 = rot[i, a, 1]
-                p2 = rot[i, a, 2]
-                work[i, _T + 3 * a] = p0 * r00 + p1 * r10 + p2 * r20
-                work[i, _T + 3 * a + 1] = p0 * r01 + p1 * r11 + p2 * r21
-                work[i, _T + 3 * a + 2] = p0 * r02 + p1 * r12 + p2 * r22
-                work[i, _P + a] = trans[i, a]
-        else:
-            d = q[i]
-            for a in range(3):
-                work[i, _T + 3 * a] = rot[i, a, 0]
-                work[i, _T + 3 * a + 1] = rot[i, a, 1]
-                work[i, _T + 3 * a + 2] = rot[i, a, 2]
-                work[i, _P + a] = trans[i, a] + d * (
-                    rot[i, a, 0] * ax + rot[i, a, 1] * ay + rot[i, a, 2] * az
-                )
+        x = _local_transform(rb, i, work[i, WORK_Q])
+        for a in range(9):
+            work[i, _T + a] = x[a]
+        work[i, _P], work[i, _P + 1], work[i, _P + 2] = x[9], x[10], x[11]
 
 
 @njit_inline
@@ -419,37 +480,56 @@ def _force_to_parent_add(work, i, k, d, j):
 
 
 @njit_inline
-def _rigid_times(m, hx, hy, hz, I, i, wx, wy, wz, vx, vy, vz):
-    """Spatial rigid inertia (m, h, ``I[i]`` about the origin) times the motion (w, v) -> force
-    (n, f).
-
-    ``n = I w + h x v``, ``f = m v - h x w``.
+def _rigid_times(rb, i, wx, wy, wz, vx, vy, vz):
+    """Body ``i``'s spatial rigid inertia (m, h, I about its origin, from the model table) times
+    the motion (w, v) -> force (n, f): ``n = I w + h x v``, ``f = m v - h x w``.
     """
+    m = rb[i, MASS_COL]
+    hx, hy, hz = rb[i, LEVER_COL], rb[i, LEVER_COL + 1], rb[i, LEVER_COL + 2]
+    o = INERTIA_COL
+    i00, i01, i02 = rb[i, o], rb[i, o + 1], rb[i, o + 2]
+    i11, i12, i22 = rb[i, o + 3], rb[i, o + 4], rb[i, o + 5]
     a, b, c = _cross(hx, hy, hz, vx, vy, vz)
     d, e, f = _cross(hx, hy, hz, wx, wy, wz)
-    nx = I[i, 0, 0] * wx + I[i, 0, 1] * wy + I[i, 0, 2] * wz + a
-    ny = I[i, 1, 0] * wx + I[i, 1, 1] * wy + I[i, 1, 2] * wz + b
-    nz = I[i, 2, 0] * wx + I[i, 2, 1] * wy + I[i, 2, 2] * wz + c
+    nx = i00 * wx + i01 * wy + i02 * wz + a
+    ny = i01 * wx + i11 * wy + i12 * wz + b
+    nz = i02 * wx + i12 * wy + i22 * wz + c
     return nx, ny, nz, m * vx - d, m * vy - e, m * vz - f
 
 
 @njit_inline
-def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
-    """Recursive Newton-Euler: ``tau_out = M qdd + C qd + G`` with qd / qdd taken as zero
-    unless ``use_qd`` / ``use_qdd``."""
-    parent, jtype, axis = rb[0], rb[1], rb[2]
-    mass, lever, inertia, armature, grav = rb[5], rb[6], rb[7], rb[8], rb[9]
-    n = parent.shape[0]
-    _joint_transforms(rb, q, work)
+def _load(work, col, x):
+    """``work[:, col] = x`` (a joint vector into its work column)."""
+    for i in range(x.shape[0]):
+        work[i, col] = x[i]
+
+
+@njit_inline
+def _store(work, col, out):
+    """``out = work[:, col]``."""
+    for i in range(out.shape[0]):
+        out[i] = work[i, col]
+
+
+# ---------------------------------------------------------------------------------------- RNEA
+
+
+@njit
+def rnea_in_work(rb, work, use_qd, use_qdd):
+    """Recursive Newton-Euler on the joint vectors in the work buffer: column ``WORK_OUT`` <-
+    ``M qdd + C qd + G`` at ``q = WORK_Q``, ``qd = WORK_QD``, ``qdd = WORK_IN``, with qd / qdd
+    taken as zero unless ``use_qd`` / ``use_qdd`` (their columns are then not read)."""
+    n = rb.shape[0]
+    _joint_transforms(rb, work)
     for i in range(n):
-        p = parent[i]
+        p = int(rb[i, PARENT_COL])
         if p < 0:
             for a in range(3):
                 work[i, _V + a] = 0.0
                 work[i, _V + 3 + a] = 0.0
                 work[i, _C + a] = 0.0
             # base acceleration -g (gravity as a fictitious upward acceleration), in child frame
-            gx, gy, gz = -grav[0], -grav[1], -grav[2]
+            gx, gy, gz = -rb[i, GRAVITY_COL], -rb[i, GRAVITY_COL + 1], -rb[i, GRAVITY_COL + 2]
             for a in range(3):
                 work[i, _C + 3 + a] = (
                     work[i, _T + a] * gx + work[i, _T + 3 + a] * gy + work[i, _T + 6 + a] * gz
@@ -457,12 +537,12 @@ def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
         else:
             _motion_to_child(work, i, p, _V, _V)
             _motion_to_child(work, i, p, _C, _C)
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        vd = qd[i] if use_qd else 0.0
-        ad = qdd[i] if use_qdd else 0.0
+        ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+        vd = work[i, WORK_QD] if use_qd else 0.0
+        ad = work[i, WORK_IN] if use_qdd else 0.0
         wx, wy, wz = work[i, _V], work[i, _V + 1], work[i, _V + 2]
         vx, vy, vz = work[i, _V + 3], work[i, _V + 4], work[i, _V + 5]
-        if jtype[i] == REVOLUTE:
+        if rb[i, KIND_COL] != _PR:
             # v ×m (S qd) with S qd = (a qd, 0): (w x a qd, v x a qd)
             c0, c1, c2 = _cross(wx, wy, wz, ax * vd, ay * vd, az * vd)
             c3, c4, c5 = _cross(vx, vy, vz, ax * vd, ay * vd, az * vd)
@@ -485,12 +565,10 @@ def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
             vz += az * vd
         work[i, _V], work[i, _V + 1], work[i, _V + 2] = wx, wy, wz
         work[i, _V + 3], work[i, _V + 4], work[i, _V + 5] = vx, vy, vz
-        m = mass[i]
-        hx, hy, hz = lever[i, 0], lever[i, 1], lever[i, 2]
         # f = I a + v ×f (I v)
-        fa = _rigid_times(m, hx, hy, hz, inertia, i, work[i, _C], work[i, _C + 1], work[i, _C + 2], work[i, _C + 3], work[i, _C + 4],
-                          work[i, _C + 5])  # fmt: skip
-        iv = _rigid_times(m, hx, hy, hz, inertia, i, wx, wy, wz, vx, vy, vz)
+        fa = _rigid_times(rb, i, work[i, _C], work[i, _C + 1], work[i, _C + 2], work[i, _C + 3],
+                          work[i, _C + 4], work[i, _C + 5])  # fmt: skip
+        iv = _rigid_times(rb, i, wx, wy, wz, vx, vy, vz)
         # (w, v) ×f (n, f) = (w x n + v x f, w x f)
         e0, e1, e2 = _cross(wx, wy, wz, iv[0], iv[1], iv[2])
         g0, g1, g2 = _cross(vx, vy, vz, iv[3], iv[4], iv[5])
@@ -502,13 +580,13 @@ def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
         work[i, _F + 4] = fa[4] + k1
         work[i, _F + 5] = fa[5] + k2
     for i in range(n - 1, -1, -1):
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        k = _F if jtype[i] == REVOLUTE else _F + 3
+        ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+        k = _F if rb[i, KIND_COL] != _PR else _F + 3
         t = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2]
         if use_qdd:
-            t += armature[i] * qdd[i]
-        tau_out[i] = t
-        p = parent[i]
+            t += rb[i, ARMATURE_COL] * work[i, WORK_IN]
+        work[i, WORK_OUT] = t
+        p = int(rb[i, PARENT_COL])
         if p >= 0:
             _force_to_parent_add(work, i, _F, p, _F)
 
@@ -516,19 +594,28 @@ def _rnea(rb, q, qd, qdd, use_qd, use_qdd, tau_out, work):
 @njit
 def rnea_into(rb, q, qd, qdd, tau_out, work):
     """Inverse dynamics ``tau_out = M(q) qdd + C(q, qd) qd + G(q)`` (RNEA, Pinocchio's rnea)."""
-    _rnea(rb, q, qd, qdd, True, True, tau_out, work)
+    _load(work, WORK_Q, q)
+    _load(work, WORK_QD, qd)
+    _load(work, WORK_IN, qdd)
+    rnea_in_work(rb, work, True, True)
+    _store(work, WORK_OUT, tau_out)
 
 
 @njit
 def bias_into(rb, q, qd, h_out, work):
     """``h_out = C(q, qd) qd + G(q)`` (RNEA with qdd = 0; Pinocchio's nonLinearEffects)."""
-    _rnea(rb, q, qd, qd, True, False, h_out, work)
+    _load(work, WORK_Q, q)
+    _load(work, WORK_QD, qd)
+    rnea_in_work(rb, work, True, False)
+    _store(work, WORK_OUT, h_out)
 
 
 @njit
 def gravity_into(rb, q, g_out, work):
     """``g_out = G(q)`` (RNEA with qd = qdd = 0; Pinocchio's computeGeneralizedGravity)."""
-    _rnea(rb, q, q, q, False, False, g_out, work)
+    _load(work, WORK_Q, q)
+    rnea_in_work(rb, work, False, False)
+    _store(work, WORK_OUT, g_out)
 
 
 # ---------------------------------------------------------------------------------------- CRBA
@@ -599,32 +686,26 @@ def _composite_to_parent_add(work, i, d):
     work[d, _IA + 9] += r22 + 2.0 * hp - 2.0 * pz * hz + m * (pp - pz * pz)
 
 
-@njit_inline
-def _crba(rb, q, M_out, ldm, work):
-    """CRBA into ``M_out[0:n, 0:n]`` (``ldm`` unused; kept for a work-resident M)."""
-    parent, jtype, axis = rb[0], rb[1], rb[2]
-    mass, lever, inertia, armature = rb[5], rb[6], rb[7], rb[8]
-    n = parent.shape[0]
-    _joint_transforms(rb, q, work)
+@njit
+def crba_in_work(rb, work, M_out):
+    """CRBA: ``M_out[0:n, 0:n] = M(q)`` (both triangles) at ``q`` = the ``WORK_Q`` column."""
+    n = rb.shape[0]
+    _joint_transforms(rb, work)
     for i in range(n):
-        work[i, _IA] = mass[i]
-        work[i, _IA + 1] = lever[i, 0]
-        work[i, _IA + 2] = lever[i, 1]
-        work[i, _IA + 3] = lever[i, 2]
-        work[i, _IA + 4] = inertia[i, 0, 0]
-        work[i, _IA + 5] = inertia[i, 0, 1]
-        work[i, _IA + 6] = inertia[i, 0, 2]
-        work[i, _IA + 7] = inertia[i, 1, 1]
-        work[i, _IA + 8] = inertia[i, 1, 2]
-        work[i, _IA + 9] = inertia[i, 2, 2]
+        work[i, _IA] = rb[i, MASS_COL]
+        for a in range(3):
+            work[i, _IA + 1 + a] = rb[i, LEVER_COL + a]
+        for a in range(6):
+            work[i, _IA + 4 + a] = rb[i, INERTIA_COL + a]
     for i in range(n - 1, -1, -1):
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
+        ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+        revolute = rb[i, KIND_COL] != _PR
         m = work[i, _IA]
         hx, hy, hz = work[i, _IA + 1], work[i, _IA + 2], work[i, _IA + 3]
         i00, i01, i02 = work[i, _IA + 4], work[i, _IA + 5], work[i, _IA + 6]
         i11, i12, i22 = work[i, _IA + 7], work[i, _IA + 8], work[i, _IA + 9]
         # F = Ic S into work[i, _F:_F+6]
-        if jtype[i] == REVOLUTE:
+        if revolute:
             work[i, _F] = i00 * ax + i01 * ay + i02 * az
             work[i, _F + 1] = i01 * ax + i11 * ay + i12 * az
             work[i, _F + 2] = i02 * ax + i12 * ay + i22 * az
@@ -640,34 +721,36 @@ def _crba(rb, q, M_out, ldm, work):
             work[i, _F + 3] = m * ax
             work[i, _F + 4] = m * ay
             work[i, _F + 5] = m * az
-        k = _F if jtype[i] == REVOLUTE else _F + 3
-        M_out[i, i] = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + armature[i]
+        k = _F if revolute else _F + 3
+        M_out[i, i] = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + rb[
+            i, ARMATURE_COL
+        ]
         # walk up the chain carrying F in the _U slot
         for a in range(6):
             work[i, _U + a] = work[i, _F + a]
         j = i
-        while parent[j] >= 0:
-            p = parent[j]
+        while rb[j, PARENT_COL] >= 0.0:
+            p = int(rb[j, PARENT_COL])
             for a in range(6):
                 work[p, _UU + 1 + a] = 0.0  # scratch: _UU+1 .. _UU+6 (inside the _A slot)
             _force_to_parent_add(work, j, _U, p, _UU + 1)
             for a in range(6):
                 work[p, _U + a] = work[p, _UU + 1 + a]
             j = p
-            bx, by, bz = axis[j, 0], axis[j, 1], axis[j, 2]
-            k = _U if jtype[j] == REVOLUTE else _U + 3
+            bx, by, bz = rb[j, AXIS_COL], rb[j, AXIS_COL + 1], rb[j, AXIS_COL + 2]
+            k = _U if rb[j, KIND_COL] != _PR else _U + 3
             v = bx * work[p, k] + by * work[p, k + 1] + bz * work[p, k + 2]
             M_out[i, j] = v
             M_out[j, i] = v
-        if parent[i] >= 0:
-            _composite_to_parent_add(work, i, parent[i])
+        if rb[i, PARENT_COL] >= 0.0:
+            _composite_to_parent_add(work, i, int(rb[i, PARENT_COL]))
     # non-ancestor pairs are zero
     for i in range(n):
         for j in range(i):
             # j < i: j is an ancestor of i or not
             a = i
             while a > j:
-                a = parent[a]
+                a = int(rb[a, PARENT_COL])
             if a != j:
                 M_out[i, j] = 0.0
                 M_out[j, i] = 0.0
@@ -676,7 +759,8 @@ def _crba(rb, q, M_out, ldm, work):
 @njit
 def crba_into(rb, q, M_out, work):
     """``M_out = M(q)`` (composite rigid body algorithm, Pinocchio's crba, both triangles)."""
-    _crba(rb, q, M_out, 0, work)
+    _load(work, WORK_Q, q)
+    crba_in_work(rb, work, M_out)
 
 
 # ----------------------------------------------------------------------------------------- ABA
@@ -710,26 +794,24 @@ def _rigid_world(T, px, py, pz, m, h0, h1, h2, i00, i01, i02, i11, i12, i22):
 
 
 @njit
-def aba_into(rb, q, qd, tau, qdd_out, work):
-    """``qdd_out = M(q)^-1 (tau - C(q, qd) qd - G(q))`` (articulated body algorithm, Pinocchio's
-    aba). ``qdd_out`` must not alias ``tau``.
+def aba_in_work(rb, work):
+    """Articulated body algorithm on the joint vectors in the work buffer: column ``WORK_OUT``
+    <- ``qdd = M^-1 (tau - C qd - G)`` at ``q = WORK_Q``, ``qd = WORK_QD``, ``tau = WORK_IN``.
 
+    The hot path of the simulated plant (:func:`tdsmc.plant.rk4_substeps_tree` writes its RK4
+    stage into the columns and calls this): two arrays cross the call, nothing is allocated.
     Written in world axes about the world origin (as Pinocchio's own aba): each body's rigid
     inertia is rotated and shifted once, articulated inertias then add up without transforms,
-    and the joint subspaces ``S = (s, p x s)`` (revolute) or ``(0, s)`` (prismatic) are 6-vectors.
+    and the joint subspaces ``S = (s, p x s)`` (revolute) or ``(0, s)`` (prismatic) are
+    6-vectors; for a joint about a frame axis ``s`` is a column of the body's rotation.
     """
-    parent, jtype, axis = rb[0], rb[1], rb[2]
-    mass, lever, inertia, armature, grav = rb[5], rb[6], rb[7], rb[8], rb[9]
-    n = parent.shape[0]
-    _joint_transforms(rb, q, work)
+    n = rb.shape[0]
     o = _IA
     # pass 1: placements, subspaces, velocities, c = v x S qd, rigid inertias, bias forces
     for i in range(n):
-        p = parent[i]
-        t0, t1, t2 = work[i, _T], work[i, _T + 1], work[i, _T + 2]
-        t3, t4, t5 = work[i, _T + 3], work[i, _T + 4], work[i, _T + 5]
-        t6, t7, t8 = work[i, _T + 6], work[i, _T + 7], work[i, _T + 8]
-        lx, ly, lz = work[i, _P], work[i, _P + 1], work[i, _P + 2]
+        p = int(rb[i, PARENT_COL])
+        kind = rb[i, KIND_COL]
+        t0, t1, t2, t3, t4, t5, t6, t7, t8, lx, ly, lz = _local_transform(rb, i, work[i, WORK_Q])
         if p >= 0:
             # oR_i = oR_p T_i, op_i = op_p + oR_p p_i
             R = (work[p, _T], work[p, _T + 1], work[p, _T + 2], work[p, _T + 3], work[p, _T + 4],
@@ -743,17 +825,28 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
                  R[3] * t2 + R[4] * t5 + R[5] * t8,
                  R[6] * t0 + R[7] * t3 + R[8] * t6, R[6] * t1 + R[7] * t4 + R[8] * t7,
                  R[6] * t2 + R[7] * t5 + R[8] * t8)  # fmt: skip
-            for a in range(9):
-                work[i, _T + a] = T[a]
-            work[i, _P], work[i, _P + 1], work[i, _P + 2] = px, py, pz
         else:
             T = (t0, t1, t2, t3, t4, t5, t6, t7, t8)
             px, py, pz = lx, ly, lz
-        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
-        sx = T[0] * ax + T[1] * ay + T[2] * az
-        sy = T[3] * ax + T[4] * ay + T[5] * az
-        sz = T[6] * ax + T[7] * ay + T[8] * az
-        if jtype[i] == REVOLUTE:
+        for a in range(9):
+            work[i, _T + a] = T[a]
+        work[i, _P], work[i, _P + 1], work[i, _P + 2] = px, py, pz
+        # s = T a in world axes: for a = +-e_k, +-(column k of T)
+        if kind == _RZ:
+            sg = rb[i, SIGN_COL]
+            sx, sy, sz = sg * T[2], sg * T[5], sg * T[8]
+        elif kind == _RY:
+            sg = rb[i, SIGN_COL]
+            sx, sy, sz = sg * T[1], sg * T[4], sg * T[7]
+        elif kind == _RX:
+            sg = rb[i, SIGN_COL]
+            sx, sy, sz = sg * T[0], sg * T[3], sg * T[6]
+        else:
+            ax, ay, az = rb[i, AXIS_COL], rb[i, AXIS_COL + 1], rb[i, AXIS_COL + 2]
+            sx = T[0] * ax + T[1] * ay + T[2] * az
+            sy = T[3] * ax + T[4] * ay + T[5] * az
+            sz = T[6] * ax + T[7] * ay + T[8] * az
+        if kind != _PR:
             s0, s1, s2 = sx, sy, sz
             s3, s4, s5 = _cross(px, py, pz, sx, sy, sz)
         else:
@@ -761,7 +854,7 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
             s3, s4, s5 = sx, sy, sz
         work[i, _S], work[i, _S + 1], work[i, _S + 2] = s0, s1, s2
         work[i, _S + 3], work[i, _S + 4], work[i, _S + 5] = s3, s4, s5
-        vd = qd[i]
+        vd = work[i, WORK_QD]
         if p >= 0:
             pw0, pw1, pw2 = work[p, _V], work[p, _V + 1], work[p, _V + 2]
             pv0, pv1, pv2 = work[p, _V + 3], work[p, _V + 4], work[p, _V + 5]
@@ -779,11 +872,11 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
         vx, vy, vz = pv0 + jv0, pv1 + jv1, pv2 + jv2
         work[i, _V], work[i, _V + 1], work[i, _V + 2] = wx, wy, wz
         work[i, _V + 3], work[i, _V + 4], work[i, _V + 5] = vx, vy, vz
-        m = mass[i]
+        m = rb[i, MASS_COL]
+        b = INERTIA_COL
         hx, hy, hz, i00, i01, i02, i11, i12, i22 = _rigid_world(
-            T, px, py, pz, m, lever[i, 0], lever[i, 1], lever[i, 2], inertia[i, 0, 0],
-            inertia[i, 0, 1], inertia[i, 0, 2], inertia[i, 1, 1], inertia[i, 1, 2],
-            inertia[i, 2, 2],
+            T, px, py, pz, m, rb[i, LEVER_COL], rb[i, LEVER_COL + 1], rb[i, LEVER_COL + 2],
+            rb[i, b], rb[i, b + 1], rb[i, b + 2], rb[i, b + 3], rb[i, b + 4], rb[i, b + 5],
         )  # fmt: skip
         # pA = v x_f (I v): I v = (I w + h x v, m v - h x w)
         g0, g1, g2 = _cross(hx, hy, hz, vx, vy, vz)
@@ -823,8 +916,8 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
         u3 = b00 * s0 + b10 * s1 + b20 * s2 + k00 * s3 + k01 * s4 + k02 * s5
         u4 = b01 * s0 + b11 * s1 + b21 * s2 + k01 * s3 + k11 * s4 + k12 * s5
         u5 = b02 * s0 + b12 * s1 + b22 * s2 + k02 * s3 + k12 * s4 + k22 * s5
-        D = s0 * u0 + s1 * u1 + s2 * u2 + s3 * u3 + s4 * u4 + s5 * u5 + armature[i]
-        u = tau[i] - (
+        D = s0 * u0 + s1 * u1 + s2 * u2 + s3 * u3 + s4 * u4 + s5 * u5 + rb[i, ARMATURE_COL]
+        u = work[i, WORK_IN] - (
             s0 * work[i, _F] + s1 * work[i, _F + 1] + s2 * work[i, _F + 2]
             + s3 * work[i, _F + 3] + s4 * work[i, _F + 4] + s5 * work[i, _F + 5]
         )  # fmt: skip
@@ -832,7 +925,7 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
         work[i, _U + 3], work[i, _U + 4], work[i, _U + 5] = u3, u4, u5
         work[i, _D] = D
         work[i, _UU] = u
-        p = parent[i]
+        p = int(rb[i, PARENT_COL])
         if p >= 0:
             Dinv = 1.0 / D
             v0, v1, v2, v3, v4, v5 = (
@@ -901,9 +994,10 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
             work[p, o + 35] += k22
     # pass 3: accelerations, root to leaves: a = a_p + c + S qdd (a_base = (0, -g))
     for i in range(n):
-        p = parent[i]
+        p = int(rb[i, PARENT_COL])
         if p < 0:
-            a0, a1, a2, a3, a4, a5 = 0.0, 0.0, 0.0, -grav[0], -grav[1], -grav[2]
+            a0, a1, a2 = 0.0, 0.0, 0.0
+            a3, a4, a5 = -rb[i, GRAVITY_COL], -rb[i, GRAVITY_COL + 1], -rb[i, GRAVITY_COL + 2]
         else:
             a0, a1, a2 = work[p, _A], work[p, _A + 1], work[p, _A + 2]
             a3, a4, a5 = work[p, _A + 3], work[p, _A + 4], work[p, _A + 5]
@@ -918,13 +1012,24 @@ def aba_into(rb, q, qd, tau, qdd_out, work):
             + work[i, _U + 3] * a3 + work[i, _U + 4] * a4 + work[i, _U + 5] * a5
         )  # fmt: skip
         qdd = (work[i, _UU] - acc) / work[i, _D]
-        qdd_out[i] = qdd
+        work[i, WORK_OUT] = qdd
         work[i, _A] = a0 + work[i, _S] * qdd
         work[i, _A + 1] = a1 + work[i, _S + 1] * qdd
         work[i, _A + 2] = a2 + work[i, _S + 2] * qdd
         work[i, _A + 3] = a3 + work[i, _S + 3] * qdd
         work[i, _A + 4] = a4 + work[i, _S + 4] * qdd
         work[i, _A + 5] = a5 + work[i, _S + 5] * qdd
+
+
+@njit
+def aba_into(rb, q, qd, tau, qdd_out, work):
+    """``qdd_out = M(q)^-1 (tau - C(q, qd) qd - G(q))`` (articulated body algorithm,
+    Pinocchio's aba): :func:`aba_in_work` on copies of the vectors."""
+    _load(work, WORK_Q, q)
+    _load(work, WORK_QD, qd)
+    _load(work, WORK_IN, tau)
+    aba_in_work(rb, work)
+    _store(work, WORK_OUT, qdd_out)
 
 
 # ------------------------------------------------------------------ CRBA + Cholesky alternative
@@ -935,15 +1040,16 @@ def fd_crba_into(rb, q, qd, tau, qdd_out, work):
     """Forward dynamics by ``M = crba``, ``h = bias``, ``qdd = M^-1 (tau - h)`` (Cholesky).
 
     Same result as :func:`aba_into` (to rounding); M (and its Cholesky factor) lives in the
-    work buffer's columns ``WORK_COLS .. WORK_COLS + n``, h in ``qdd_out`` until it is
-    overwritten. ``qdd_out`` must not alias ``tau``.
+    work buffer's columns ``WORK_COLS .. WORK_COLS + n``.
     """
     n = q.shape[0]
     M = work[:, WORK_COLS : WORK_COLS + n]  # noqa: E203
-    _crba(rb, q, M, 0, work)
-    _rnea(rb, q, qd, qd, True, False, qdd_out, work)
+    _load(work, WORK_Q, q)
+    _load(work, WORK_QD, qd)
+    crba_in_work(rb, work, M)
+    rnea_in_work(rb, work, True, False)
     for i in range(n):
-        qdd_out[i] = tau[i] - qdd_out[i]
+        qdd_out[i] = tau[i] - work[i, WORK_OUT]
     # in-place Cholesky M = L L^T (lower triangle)
     for j in range(n):
         s = M[j, j]
