@@ -442,15 +442,17 @@ def mujoco_robot_model(scenario, dt_engine: float):
     the bodies welded to it none (they are merged into it, as Pinocchio merges fixed links),
     and the armature. A forward-dynamics check on random states makes sure the two agree (to
     1e-8), so that a robot whose MuJoCo body frames are not its joint frames is refused rather
-    than simulated wrong.
+    than simulated wrong. MuJoCo's auto-reset is disabled (a blown-up run is reported as such,
+    :mod:`tdsmc.robots.mujoco_plant`).
     """
     import mujoco
 
     from .robots.loader import mujoco_model
+    from .robots.mujoco_plant import disable_autoreset
 
     robot = scenario.robot_info()
     unc = scenario.uncertainty
-    m = mujoco_model(robot, timestep=dt_engine, integrator="RK4")
+    m = disable_autoreset(mujoco_model(robot, timestep=dt_engine, integrator="RK4"))
     if unc.plant_is_nominal:
         return m
     tp = true_plant(robot, unc)
@@ -508,9 +510,10 @@ def _run_mujoco_tree(li: LoopInputs, scenario):
     import mujoco
 
     from .plant import disturbance, friction
+    from .robots.mujoco_plant import quiet_data
 
     m = mujoco_robot_model(scenario, li.K / li.substeps)
-    d = mujoco.MjData(m)
+    d = quiet_data(m)
     d.qpos[:] = li.q0
     d.qvel[:] = li.qd0
     mujoco.mj_forward(m, d)

@@ -13,6 +13,15 @@ with ``tau_F`` and ``tau_d`` computed by the same functions as the closed-form p
 are held constant (MuJoCo's RK4 holds ``qfrc_applied`` over its four stages), whereas
 :func:`tdsmc.plant.rk4_step` re-evaluates them at every stage; with zero friction and
 disturbance the two plants integrate the same ODE with the same RK4 tableau.
+
+A run that blows up must say so. By default MuJoCo answers a NaN, Inf or huge (> 1e10) value in
+``qpos``, ``qvel`` or ``qacc`` by printing a warning (and appending it to ``MUJOCO_LOG.TXT`` in
+the working directory) and silently *resetting* the state to the model's initial one, so that
+the run goes on and looks normal. Every MuJoCo model of the simulator has that auto-reset
+disabled (:func:`disable_autoreset`) and its data created by :func:`quiet_data`, which counts
+those warnings without printing them: the state goes non-finite or out of the divergence bounds
+and the simulator reports the run as ``"nonfinite"`` or ``"diverged"`` (CLI exit code 1), as
+for the closed-form plant.
 """
 
 from __future__ import annotations
@@ -23,6 +32,35 @@ import numpy as np
 from ..plant import disturbance, friction
 from .export import to_mjcf
 from .fara_at2 import FaraAT2Params
+
+#: MuJoCo's warnings of a state that blew up: a NaN, Inf or huge value in qpos, qvel, qacc.
+BAD_STATE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+def disable_autoreset(model: mujoco.MjModel) -> mujoco.MjModel:
+    """Turn off MuJoCo's reset of the state on a NaN, Inf or huge value (``mjDSBL_AUTORESET``),
+    so that a blown-up run stays blown up; returns ``model``."""
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    return model
+
+
+def silence_bad_state_warnings(data: mujoco.MjData) -> mujoco.MjData:
+    """Keep MuJoCo from printing (and logging to ``MUJOCO_LOG.TXT``) its blown-up-state
+    warnings for ``data``: MuJoCo prints a warning only the first time its counter is
+    incremented, so the counters start at 1 (they still count). Call again after
+    ``mj_resetData``, which clears them. Returns ``data``."""
+    for w in BAD_STATE_WARNINGS:
+        data.warning[int(w)].number = max(1, int(data.warning[int(w)].number))
+    return data
+
+
+def quiet_data(model: mujoco.MjModel) -> mujoco.MjData:
+    """A fresh ``MjData`` of ``model`` with :func:`silence_bad_state_warnings` applied."""
+    return silence_bad_state_warnings(mujoco.MjData(model))
 
 
 class MujocoPlant:
@@ -43,13 +81,13 @@ class MujocoPlant:
     ) -> None:
         self.params = params if params is not None else FaraAT2Params()
         self.dt_engine = float(dt_engine)
-        self.model = mujoco.MjModel.from_xml_string(
+        self.model = disable_autoreset(mujoco.MjModel.from_xml_string(
             to_mjcf(self.params, timestep=self.dt_engine, integrator=integrator, rigid_only=True)
-        )
+        ))  # fmt: skip
         if self.model.nv != self.n_dof:  # pragma: no cover - guards the generated MJCF
             raise RuntimeError(f"MJCF has nv = {self.model.nv}, expected {self.n_dof}")
-        self.data = mujoco.MjData(self.model)
-        self._scratch = mujoco.MjData(self.model)
+        self.data = quiet_data(self.model)
+        self._scratch = quiet_data(self.model)
         self._M = np.zeros((self.n_dof, self.n_dof))
         self._jacp = np.zeros((3, self.n_dof))
         self._jacr = np.zeros((3, self.n_dof))
@@ -64,6 +102,7 @@ class MujocoPlant:
     def reset(self, q, qd) -> None:
         """Set the simulation state to (q, qd), time 0, no applied force."""
         mujoco.mj_resetData(self.model, self.data)
+        silence_bad_state_warnings(self.data)
         self.data.qpos[:] = q
         self.data.qvel[:] = qd
         mujoco.mj_forward(self.model, self.data)

@@ -722,9 +722,9 @@ def crba_in_work(rb, work, M_out):
             work[i, _F + 4] = m * ay
             work[i, _F + 5] = m * az
         k = _F if revolute else _F + 3
-        M_out[i, i] = ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + rb[
-            i, ARMATURE_COL
-        ]
+        M_out[i, i] = (
+            ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + rb[i, ARMATURE_COL]
+        )
         # walk up the chain carrying F in the _U slot
         for a in range(6):
             work[i, _U + a] = work[i, _F + a]
