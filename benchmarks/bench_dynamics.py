@@ -2,7 +2,8 @@
 
     python benchmarks/bench_dynamics.py [--calls N]
 
-For fara_at2, ur5 and panda: ``crba_into``, ``bias_into``, ``gravity_into``, ``aba_into`` and
+For fara_at2, ur5 and panda: ``crba_into``, ``bias_into``, ``gravity_into``, ``aba_into``,
+``aba_in_work`` (the same ABA on the vectors in the work buffer: the simulated plant's call) and
 ``fd_crba_into`` (CRBA + Cholesky + RNEA bias), each called N times from a compiled loop that
 perturbs q between calls (what the closed loop sees: no Python per call), and for comparison
 the same quantities through Pinocchio called from Python (``pin.crba``, ``pin.nonLinearEffects``,
@@ -61,6 +62,14 @@ def _loop_aba(rb, q, qd, tau, a, work, n):
 
 
 @numba.njit(cache=False)
+def _loop_aba_in_work(rb, work, n):
+    for _k in range(n):
+        work[0, rbd.WORK_Q] += 1e-9
+        rbd.aba_in_work(rb, work)
+    return work[0, rbd.WORK_OUT]
+
+
+@numba.njit(cache=False)
 def _loop_fd_crba(rb, q, qd, tau, a, work, n):
     for _k in range(n):
         q[0] += 1e-9
@@ -107,11 +116,17 @@ def bench_robot(name: str, n: int, rng) -> None:
     qd = rng.uniform(-1.0, 1.0, nd)
     tau = rng.uniform(-1.0, 1.0, nd) * robot.effort_limit
     M, h, a = np.zeros((nd, nd)), np.zeros(nd), np.zeros(nd)
+
+    def aba_in_work(k):
+        work[:, rbd.WORK_Q], work[:, rbd.WORK_QD], work[:, rbd.WORK_IN] = q, qd, tau
+        return _loop_aba_in_work(rb, work, k)
+
     rows = [
         ("crba_into (M)", lambda k: _loop_crba(rb, q, M, work, k)),
         ("bias_into (C qd + G)", lambda k: _loop_bias(rb, q, qd, h, work, k)),
         ("gravity_into (G)", lambda k: _loop_gravity(rb, q, h, work, k)),
         ("aba_into (qdd, ABA)", lambda k: _loop_aba(rb, q, qd, tau, a, work, k)),
+        ("aba_in_work (the plant's ABA call)", aba_in_work),
         ("fd_crba_into (qdd, CRBA+Cholesky)", lambda k: _loop_fd_crba(rb, q, qd, tau, a, work, k)),
     ]
     if robot.closed_form is not None:
