@@ -219,3 +219,37 @@ def test_unsupported_joint_rejected():
     pm = pin.buildModelFromUrdf(str(DATA_DIR / "ur5.urdf"), pin.JointModelFreeFlyer())
     with pytest.raises(ValueError, match="unsupported joint type"):
         rbd.from_pinocchio(pm)
+
+
+def _axes_urdf(axes) -> str:
+    """A serial arm with one revolute joint about each of ``axes`` and rotated placements."""
+    links = ['<link name="base"/>']
+    for k, ax in enumerate(axes):
+        parent = "base" if k == 0 else f"l{k - 1}"
+        links.append(
+            f'<joint name="j{k}" type="revolute"><parent link="{parent}"/><child link="l{k}"/>'
+            f'<origin xyz="0.05 0.02 0.2" rpy="{0.3 * k} {-0.2 * k} {0.1 + 0.4 * k}"/>'
+            f'<axis xyz="{ax}"/><limit lower="-2.5" upper="2.5" effort="30" velocity="3"/>'
+            f"</joint>"
+            f'<link name="l{k}"><inertial><origin xyz="0.03 -0.01 0.08" rpy="0.2 0.1 0.3"/>'
+            f'<mass value="{1.0 + 0.3 * k}"/><inertia ixx="0.011" ixy="0.001" ixz="-0.002" '
+            f'iyy="0.013" iyz="0.0015" izz="0.009"/></inertial></link>'
+        )
+    return f'<?xml version="1.0"?><robot name="axes">{"".join(links)}</robot>'
+
+
+def test_every_axis_aligned_joint_kind(tmp_path):
+    """Joints about +x, -x, +y, -y, +z, -z of their frames (the table's specialised kinds, a
+    negative axis turning by -q about the positive one) agree with Pinocchio."""
+    axes = ["1 0 0", "-1 0 0", "0 1 0", "0 -1 0", "0 0 1", "0 0 -1"]
+    path = tmp_path / "axes.urdf"
+    path.write_text(_axes_urdf(axes))
+    robot = load_robot(path)
+    table = robot.rbd.arrays()
+    kinds = table[:, rbd.KIND_COL].tolist()
+    signs = table[:, rbd.SIGN_COL].tolist()
+    assert kinds == [rbd._RX, rbd._RX, rbd._RY, rbd._RY, rbd._RZ, rbd._RZ]
+    assert signs == [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
+    assert not table.flags.writeable and table is robot.rbd.arrays()
+    errs = max_errors(robot, robot.pin_model, 300, seed=9)
+    assert max(errs.values()) < RTOL, errs
