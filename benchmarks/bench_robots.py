@@ -7,7 +7,8 @@ batch of Panda jobs on all cores.
    substep per sample, docs/robots.md), compiled loop on the rigid-body tree, best and median of
    N warm runs (``simulate`` end to end and the compiled loop alone, ``Result.wall_time_s``),
    for the proposed controller and the model-based NTSMC, on the Panda, the UR5 and the FARA AT2
-   (its default task is the paper's, on its closed form).
+   (its default task is the paper's, on its closed form). Also the best CPU time of ``simulate``
+   (``time.process_time``): on a loaded machine it is the closer estimate of a quiet one.
 2. The floor: a bare Python loop of 20,000 RK4 ``mujoco.mj_step`` calls on the same Panda
    (``tdsmc.robots.loader.mujoco_model``, 1 ms), ``qfrc_applied`` set before each step, no
    controller. Target: the tdsmc Panda run (controller included) is no slower; aim 100 ms.
@@ -57,25 +58,36 @@ def main() -> None:
     print_header("bench_robots: default tasks, 20 s at 1 kHz, compiled")
     best = {}
     print(f"{'robot':9s} {'controller':10s} {'substeps':>8s} {'simulate best':>14s} {'median':>9s}"
-          f" {'loop only best':>15s} {'per step':>9s}")  # fmt: skip
+          f" {'loop only best':>15s} {'per step':>9s} {'CPU best':>9s}")  # fmt: skip
+    cpu_best = {}
     for robot in ("panda", "ur5", "fara_at2"):
         sc = Scenario.for_robot(robot)
         for name in ("proposed", "ntsmc"):
             ctrl = controller_for(sc, name)
-            inner = []
+            inner, cpu = [], []
 
-            def run(sc=sc, ctrl=ctrl, inner=inner):
+            def run(sc=sc, ctrl=ctrl, inner=inner, cpu=cpu):
+                c0 = time.process_time()
                 inner.append(simulate(sc, ctrl).wall_time_s)
+                cpu.append(time.process_time() - c0)
 
             ts = repeat(run, args.repeat, warmup=2)
             b, med = best_median(ts)
             best[(robot, name)] = b
+            cpu_best[(robot, name)] = min(cpu[2:])
             print(f"{robot:9s} {name:10s} {sc.time.substeps:8d} {b * 1e3:11.1f} ms "
                   f"{med * 1e3:6.1f} ms {min(inner[2:]) * 1e3:12.1f} ms "
-                  f"{b / sc.n_steps * 1e6:6.2f} us")  # fmt: skip
+                  f"{b / sc.n_steps * 1e6:6.2f} us {min(cpu[2:]) * 1e3:6.1f} ms")  # fmt: skip
 
     panda = Scenario.for_robot("panda")
-    mj = repeat(mujoco_loop(panda.robot_info()), max(3, args.repeat // 2), warmup=1)
+    mj_run, mj_cpu = mujoco_loop(panda.robot_info()), []
+
+    def mj_timed():
+        c0 = time.process_time()
+        mj_run()
+        mj_cpu.append(time.process_time() - c0)
+
+    mj = repeat(mj_timed, max(3, args.repeat // 2), warmup=1)
     mj_best, mj_med = best_median(mj)
     ours = best[("panda", "proposed")]
     print(f"\nbare MuJoCo Python loop on the Panda, {N_MUJOCO_STEPS} RK4 mj_step at 1 ms: best "
@@ -84,6 +96,9 @@ def main() -> None:
     print(f"Panda proposed run {ours * 1e3:.1f} ms: {mj_best / ours:.2f}x the MuJoCo loop's speed "
           f"(floor >= 1x: {verdict(ours <= mj_best)}; aim {AIM_S * 1e3:.0f} ms: "
           f"{verdict(ours <= AIM_S)})")  # fmt: skip
+    ours_cpu = cpu_best[("panda", "proposed")]
+    print(f"CPU time: Panda proposed run {ours_cpu * 1e3:.1f} ms, MuJoCo loop "
+          f"{min(mj_cpu[1:]) * 1e3:.1f} ms ({min(mj_cpu[1:]) / ours_cpu:.2f}x)")  # fmt: skip
 
     print(f"\nsimulate_many, Panda proposed, {default_workers()} worker threads:")
     ctrl = controller_for(panda, "proposed")
