@@ -150,30 +150,71 @@ def render_model_error(data) -> str:
 
 
 def render_sensors(data) -> str:
-    f = "sensors.encoder_counts_per_rev"
-    x = data.factors[f]
-    values = sorted(set(x[np.isfinite(x)].tolist()))
-    groups = [(f"2^{int(round(np.log2(v)))}", x == v) for v in values]
-    lines, med = _table(data, f, groups, "encoder counts/rev")
-    d = data.factors.get("sensors.delay_samples")
+    """Three slices of the full grid, each factor with the others held fixed: the encoder's
+    resolution (no delay, no noise), the measurement delay (finest encoder, no noise) and the
+    position noise (finest encoder, no delay)."""
+    enc = data.factors["sensors.encoder_counts_per_rev"]
+    dly = data.factors["sensors.delay_samples"]
+    noi = data.factors["sensors.position_noise_std_rad"]
+    counts = sorted(set(enc[np.isfinite(enc)].tolist()))
+    delays = sorted(set(dly[np.isfinite(dly)].tolist()))
+    noises = sorted(set(noi[np.isfinite(noi)].tolist()))
+    finest, exact_t, clean = counts[-1], delays[0], noises[0]
+    g_enc = [(f"2^{int(round(np.log2(v)))}", (enc == v) & (dly == exact_t) & (noi == clean))
+             for v in counts]  # fmt: skip
+    g_dly = [(f"{int(v)} sample{'s' if v != 1 else ''}", (enc == finest) & (dly == v) & (noi == clean))
+             for v in delays]  # fmt: skip
+    g_noi = [(f"{v:g} rad", (enc == finest) & (dly == exact_t) & (noi == v)) for v in noises]
+    lines_e, med_e = _table(data, "sensors.encoder_counts_per_rev", g_enc, "encoder counts/rev")
+    lines_d, med_d = _table(data, "sensors.delay_samples", g_dly, "delay")
+    lines_n, med_n = _table(data, "sensors.position_noise_std_rad", g_noi, "position noise")
+    fin = f"2^{int(round(np.log2(finest)))}"
     text = [
-        f"**Sensing** (`studies/sensors.toml`: {data.n_runs} runs at 1 ms, a quantising encoder "
-        "of 2^12 to 2^24 counts per revolution, white position noise, velocity from finite "
-        "differences, a measurement delay of 0 to 2 samples). Median worst-joint RMSE (rad):",
+        f"**Sensing** (`studies/sensors.toml`: {data.n_runs} runs at 1 ms, a full grid of a "
+        f"quantising encoder of 2^12 to {fin} counts per revolution, a measurement delay of "
+        f"{int(delays[0])} to {int(delays[-1])} samples and white position noise of "
+        + " or ".join(f"{v:g}" for v in noises)
+        + " rad; velocity from finite differences of the measured position, as drives compute "
+        "it). Median worst-joint RMSE (rad), each factor with the others held fixed. Encoder "
+        "resolution, no delay, no noise:",
         "",
-        *lines,
+        *lines_e,
+        "",
+        f"Measurement delay, {fin} counts, no noise:",
+        "",
+        *lines_d,
+        "",
+        f"Position noise, {fin} counts, no delay:",
+        "",
+        *lines_n,
         "",
     ]
-    if d is not None and "proposed" in med:
-        by_delay = [(f"{int(v)} samples", d == v) for v in sorted(set(d[np.isfinite(d)].tolist()))]
-        lines_d, _ = _table(data, "sensors.delay_samples", by_delay, "delay")
-        text += [*lines_d, ""]
-        p = med["proposed"]
+    if "proposed" in med_e:
+        others = [c for c in data.controllers if c != "proposed"]
+        pe, pd, pn = med_e["proposed"], med_d["proposed"], med_n["proposed"]
+
+        def best_other(med, k):
+            vals = [(med[c][k], LABELS.get(c, c)) for c in others if np.isfinite(med[c][k])]
+            return min(vals) if vals else (float("nan"), "none")
+
+        b_coarse, b_fine = best_other(med_e, 0), best_other(med_e, -1)
+        b_delay = best_other(med_d, -1)
+        wins_coarse = pe[0] < b_coarse[0]
         text.append(
-            f"Under real sensing the proposed law's floor is the encoder's: its median RMSE is "
-            f"{_e(p[0])} rad at 2^12 counts and {_e(p[-1])} rad at 2^24 (the paper's exact "
-            "measurements give about 1e-8)."
-        )
+            f"With no delay and no noise the proposed law's median RMSE follows the encoder's "
+            f"resolution, from {_e(pe[0])} rad at 2^12 counts to {_e(pe[-1])} rad at {fin} (exact "
+            f"measurements, as in the paper, give about 1e-8); at 2^12 counts it is "
+            + ("below" if wins_coarse else "above")
+            + f" the best baseline's ({b_coarse[1]}, {_e(b_coarse[0])}), at {fin} "
+            + ("below" if pe[-1] < b_fine[0] else "above")
+            + f" it ({b_fine[1]}, {_e(b_fine[0])}). A measurement delay moves the floor more than "
+            f"the encoder does once it is fine: with {int(delays[-1])} samples of delay its "
+            f"median RMSE is {_e(pd[-1])} rad ({pd[-1] / pd[0]:.2g}x the undelayed run), "
+            + ("below" if pd[-1] < b_delay[0] else "above")
+            + f" the best baseline's {_e(b_delay[0])} ({b_delay[1]}); its TDE reads the "
+            f"acceleration from the last samples, which a delay makes stale. White position noise "
+            f"of {noises[-1]:g} rad gives {_e(pn[-1])} rad ({pn[-1] / pn[0]:.2g}x the noise-free run)."
+        )  # fmt: skip
     return "\n".join(text).rstrip() + "\n"
 
 

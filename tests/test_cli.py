@@ -392,3 +392,13 @@ def test_quiet_means_no_progress(tmp_path):
     assert r.exit_code == 0, r.output
     assert "tdsmc: " not in r.stderr
     assert "wrote" in r.stdout
+
+
+def test_reproduce_refuses_another_robot_before_any_work(tmp_path):
+    """'reproduce' is the paper's experiment on the FARA AT2: another arm's scenario is bad
+    input (exit 2, one message naming the robot, nothing written), not a traceback."""
+    out = tmp_path / "r"
+    r = CliRunner().invoke(app, ["reproduce", "--scenario", "panda_cartesian", "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "robot: got 'panda'" in r.output and "tdsmc simulate --robot" in r.output
+    assert "Traceback" not in r.output and not out.exists()

@@ -5,9 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
-from tdsmc.scenario import Scenario
 from tdsmc.studies import load_study, make_plan
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -32,12 +29,12 @@ def test_model_error_study():
 
 
 def test_sensors_study():
-    if "sensors" not in Scenario.model_fields:
-        pytest.skip("the scenario has no [sensors] section on this branch (the sensor models "
-                    "are merged separately); this test runs once they are")  # fmt: skip
     study = load_study(STUDIES / "sensors.toml")
     plan = make_plan(study)
-    assert study.controllers == PAPER and len(plan.runs) == 320
+    assert study.controllers == PAPER and len(plan.runs) == 7 * 3 * 2 * 4
     counts = {c.values["sensors.encoder_counts_per_rev"] for c in plan.conditions}
-    assert min(counts) == 2**12 and max(counts) == 2**24
+    assert counts == {2**k for k in range(12, 25, 2)}
+    grid = {(c.values["sensors.encoder_counts_per_rev"], c.values["sensors.delay_samples"],
+             c.values["sensors.position_noise_std_rad"]) for c in plan.conditions}  # fmt: skip
+    assert len(grid) == 42  # a full grid: each factor read with the others fixed
     assert study.base.sensors.velocity_source == "finite_difference"

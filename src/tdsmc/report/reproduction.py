@@ -672,7 +672,24 @@ def reproduce(
             raise ValueError(f"plants: got {p!r}; expected a subset of {', '.join(PLANTS)}")
     if not plants:
         raise ValueError("plants: expected at least one plant")
-    scenario = preflight(scenario, plant=plants).scenario  # every check before any work
+    from ..scenario import ScenarioError
+
+    robot_problems = []
+    if scenario.robot.urdf is not None or scenario.robot.mjcf is not None or (
+        scenario.robot.model != "fara_at2"
+    ):  # the report's figures and bounds are the paper's, for its robot and its ellipse
+        robot_problems.append(
+            f"robot: got {scenario.robot.display_name!r}; 'reproduce' runs the paper's "
+            "experiment, on the FARA AT2 (robot.model = \"fara_at2\"); for another arm use "
+            "'tdsmc simulate --robot NAME' or a study ('tdsmc study run')")  # fmt: skip
+    try:
+        scenario = preflight(scenario, plant=plants).scenario  # every check before any work
+    except ScenarioError as e:
+        if not robot_problems:
+            raise
+        raise type(e)(robot_problems + e.problems, e.source) from None
+    if robot_problems:
+        raise ScenarioError(robot_problems)
     run_dir = RunDir(out_dir, command="reproduce", seed=scenario.seed)  # checked before any work
     final = run_dir.final
     ctx = ReproductionData(scenario=scenario, plants=plants, controllers=tuple(PAPER_CONTROLLERS))
