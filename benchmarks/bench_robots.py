@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from _common import best_median, print_header, repeat, verdict
+from _common import add_json_argument, best_median, print_header, repeat, verdict, write_json
 
 N_MUJOCO_STEPS = 20_000
 AIM_S = 0.100
@@ -50,6 +50,7 @@ def mujoco_loop(robot):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
+    add_json_argument(ap, "bench_robots")
     args = ap.parse_args()
 
     from tdsmc.scenario import Scenario
@@ -102,14 +103,23 @@ def main() -> None:
 
     print(f"\nsimulate_many, Panda proposed, {default_workers()} worker threads:")
     ctrl = controller_for(panda, "proposed")
+    many = {}
     for n in (2, 8, 16):
         jobs = [(panda, ctrl)] * n
         simulate_many(jobs[:2])
         t0 = time.perf_counter()
         simulate_many(jobs)
         wall = time.perf_counter() - t0
+        many[str(n)] = {"wall_s": wall, "speedup": ours * n / wall}
         print(f"  {n:3d} jobs: {wall:6.2f} s, {wall / n * 1e3:6.1f} ms per job, "
               f"{ours * n / wall:4.2f}x one by one")  # fmt: skip
+    write_json(args, "bench_robots", {
+        "run_best_s": {f"{r}/{c}": b for (r, c), b in best.items()},
+        "mujoco_loop_panda_best_s": mj_best,
+        "aim_panda_proposed_s": AIM_S,
+        "simulate_many_panda": many,
+        "workers": default_workers(),
+    })  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from _common import print_header, verdict
+from _common import add_json_argument, print_header, verdict, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "montecarlo_paper.toml"
@@ -49,6 +49,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--dask-samples", type=int, default=25)
+    add_json_argument(ap, "bench_study")
     args = ap.parse_args()
     print_header("bench_study: study runner vs simulate_many, Dask overhead")
 
@@ -120,7 +121,15 @@ def main() -> None:
         s2 = run_study(study, tmp / "mc0", workers=workers, progress=False)
         print(f"resume of the complete study: {time.perf_counter() - t0:.2f} s "
               f"(planning and pre-flight again, {s2.n_run} runs)")  # fmt: skip
-        _dask(args.dask_samples, workers, tmp)
+        dask = _dask(args.dask_samples, workers, tmp)
+        write_json(args, "bench_study", {
+            "runs": n, "workers": workers,
+            "study_wall_s": t_study, "simulate_many_wall_s": t_many,
+            "study_median_s": statistics.median(t_study),
+            "overhead_median": med, "overhead_cpu_median": cpu_med,
+            "sensors_on": study.base.sensors.active,
+            "dask_overhead_per_run_s": dask,
+        })  # fmt: skip
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -130,7 +139,7 @@ def _dask(samples: int, workers: int, tmp: Path) -> None:
         from distributed import LocalCluster
     except ImportError:
         print("dask    : distributed not installed; skipped")
-        return
+        return None
     from tdsmc.studies import run_study
 
     study = _study(samples)
@@ -153,6 +162,7 @@ def _dask(samples: int, workers: int, tmp: Path) -> None:
     print(f"dask    : {n} runs: local runner {t_local:.2f} s, Dask LocalCluster ({workers} "
           f"processes x 1 thread) {t_dask:.2f} s; overhead "
           f"{1e3 * (t_dask - t_local) / n:+.2f} ms/run")  # fmt: skip
+    return (t_dask - t_local) / n
 
 
 if __name__ == "__main__":

@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 ORDER = ("ntsmc", "nftsmc", "gntsmc", "proposed")
 LABELS = {"ntsmc": "NTSMC", "nftsmc": "NFTSMC", "gntsmc": "GNTSMC", "proposed": "Proposed"}
-BENCHES = ("bench_loop", "bench_step", "bench_reproduce", "bench_batch")
+BENCHES = ("bench_loop", "bench_step", "bench_reproduce", "bench_batch", "bench_robots",
+           "bench_study")
 
 
 def _pct(x: float) -> str:
@@ -216,6 +217,28 @@ def render_speed(b: dict) -> str:
             f"{big['wall_s']:.1f} s"
             + (", every result bit-identical to one by one" if ident else "")
             + " | <= 60 s (1000 runs) |"
+        )
+    if "bench_robots" in b:
+        f = b["bench_robots"]["figures"]
+        rb = f["run_best_s"]
+        mj = f["mujoco_loop_panda_best_s"]
+        sp = max(v["speedup"] for v in f["simulate_many_panda"].values())
+        out.append(
+            "| Panda, 20 s at 1 kHz, proposed, compiled (`bench_robots.py`) | "
+            f"{rb['panda/proposed'] * 1e3:.0f} ms (UR5 {rb['ur5/proposed'] * 1e3:.0f} ms); a bare "
+            f"Python loop of 20,000 RK4 `mj_step` on the Panda: {mj * 1e3:.0f} ms; `simulate_many` "
+            f"of Panda jobs {sp:.2f}x on {f['workers']} threads | <= the `mj_step` loop, aim 100 ms |"
+        )
+    if "bench_study" in b:
+        f = b["bench_study"]["figures"]
+        sensors = " with sensors on" if f.get("sensors_on") else ""
+        dask = f.get("dask_overhead_per_run_s")
+        out.append(
+            f"| {f['runs']}-run Monte Carlo{sensors}, `tdsmc study run studies/montecarlo_paper.toml` "
+            f"(`bench_study.py`) | {f['study_median_s']:.1f} s; the store and scheduling add "
+            f"{100 * f['overhead_median']:+.1f} % to `simulate_many` alone (wall, median)"
+            + (f"; Dask {1e3 * dask:+.1f} ms per run" if dask is not None else "")
+            + " | <= 30 s, <= 10 % |"
         )
     return "\n".join(out)
 
