@@ -315,7 +315,7 @@ def robustness_figure(data: StudyData, factor: str, metrics=None, max_bins: int 
     if b.log_x:
         ax.set_xscale("log")
     if b.edges is None and len(b.centres) <= 12:  # one bin per value: tick every value
-        ax.set_xticks(b.centres, [format(float(v), "g") for v in b.centres])
+        ax.set_xticks(b.centres, [_tick(float(v)) for v in b.centres])
         ax.minorticks_off()
     ax.set_xlabel(_factor_label(factor), fontsize=9)
     from matplotlib.lines import Line2D
@@ -326,9 +326,16 @@ def robustness_figure(data: StudyData, factor: str, metrics=None, max_bins: int 
                ncol=max(1, len(handles)), loc="outside upper center", frameon=False)  # fmt: skip
     how = ("one bin per value" if b.edges is None
            else f"{len(b.centres)} equal-count bins")  # fmt: skip
-    axes[0].set_title(f"Worst joint of each run vs {factor}: median and interquartile band "
-                      f"per controller\nover the completed runs, {how}", fontsize=9)  # fmt: skip
+    axes[0].set_title(f"Worst joint of each run vs {factor}:\nmedian and interquartile band "
+                      f"per controller over the completed runs, {how}", fontsize=9)  # fmt: skip
     return fig
+
+
+def _tick(v: float) -> str:
+    """A tick label: a power of two from 2^8 up as ``2^k`` (encoder counts), else ``g``."""
+    if v >= 256 and float(v).is_integer() and (int(v) & (int(v) - 1)) == 0:
+        return f"2^{int(v).bit_length() - 1}"
+    return format(v, "g")
 
 
 def distribution_figure(data: StudyData, metrics=None):
