@@ -402,3 +402,21 @@ def test_reproduce_refuses_another_robot_before_any_work(tmp_path):
     assert r.exit_code == 2, r.output
     assert "robot: got 'panda'" in r.output and "tdsmc simulate --robot" in r.output
     assert "Traceback" not in r.output and not out.exists()
+
+
+def test_a_failing_figure_is_exit_1_with_one_message_and_the_old_run_kept(tmp_path, monkeypatch):
+    """A figure that cannot be drawn is a failed run (exit 1, one message naming the figure),
+    not a traceback, and the folder keeps what it held (here: nothing is created)."""
+    import tdsmc.report.reproduction as rep
+    from tdsmc.report.engine import FigureSpec
+
+    def broken(ctx):
+        raise KeyError("missing key")
+
+    monkeypatch.setattr(rep, "figure_specs", lambda ctx: [FigureSpec("figure_x", broken)])
+    out = tmp_path / "r"
+    r = CliRunner().invoke(app, ["reproduce", "--plant", "closed-form", "--out", str(out),
+                                 "--quiet", "--workers", "1"])  # fmt: skip
+    assert r.exit_code == 1, r.output
+    assert "figure 'figure_x' failed: KeyError" in r.output and "Traceback" not in r.output
+    assert not out.exists()

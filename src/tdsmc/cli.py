@@ -117,8 +117,18 @@ def _guard(fn):
             if isinstance(e, OSError) and e.filename is not None and str(e.filename) not in msg:
                 msg = f"{e.filename}: {msg}"
             _bad_input([msg])
+        except _figure_error() as e:  # the run worked, drawing one figure did not: exit 1
+            typer.secho(f"error: {e} (the output folder was not replaced; please report this "
+                        "as a bug with the command you ran)", fg=typer.colors.RED, err=True)  # fmt: skip
+            raise typer.Exit(code=1) from None
 
     return wrapper
+
+
+def _figure_error():
+    from .report.engine import FigureError
+
+    return FigureError
 
 
 def _collect(problems: list[str], fn, *args):
