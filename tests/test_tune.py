@@ -408,6 +408,34 @@ def test_kill_9_mid_tuning_then_resume(tmp_path):
     assert (killed / "best.toml").read_text() == (fresh / "best.toml").read_text()
 
 
+@pytest.mark.slow
+def test_ctrl_c_mid_tuning_is_exit_130_and_resumes(tmp_path):
+    """SIGINT (Ctrl-C) during a tuning: exit 130 with one message, no traceback, the finished
+    trials kept; rerunning the same command completes the budget."""
+    sc = short_scenario(tmp_path, **{"time.substeps": 30})
+    env = {**os.environ, "PYTHONPATH": SRC}
+    n = 6
+    out = tmp_path / "t"
+    cmd = [sys.executable, "-m", "tdsmc", "tune", "-c", "ntsmc", "-s", str(sc), "-n", str(n),
+           "-o", str(out), "-q"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None and _count_complete(
+        out / T.DB_NAME
+    ) < 2:
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "rerun the same command to resume" in err, err
+    kept = _count_complete(out / T.DB_NAME)
+    assert 2 <= kept < n
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert len(budget_rows(out)) == n
+
+
 def test_a_diverging_trial_is_failed_not_a_large_number(tmp_path):
     # |qd| may not exceed 1e-3 rad/s: every run stops "diverged" within its first samples
     sc = short_scenario(tmp_path, **{"divergence.max_abs_qd_rad_s": 1e-3})

@@ -555,11 +555,16 @@ def tune(
     holdout_seed and holdout_samples, every controller is tuned with the same budget and then
     compared with its paper gains on held-out conditions (OUT/comparison.json, .csv).
 
-    Exits 1 if a controller had no completed trial."""
+    Exits 1 if a controller had no completed trial, 130 on Ctrl-C (rerun to resume)."""
     from .tune import tune as _tune
 
-    summaries = _tune(controller, scenario=scenario, study=study, trials=trials, out=out,
-                      seed=seed, workers=workers, restart=restart, progress=not quiet)  # fmt: skip
+    try:
+        summaries = _tune(controller, scenario=scenario, study=study, trials=trials, out=out,
+                          seed=seed, workers=workers, restart=restart, progress=not quiet)  # fmt: skip
+    except KeyboardInterrupt:  # Optuna's store keeps every finished trial; the one running is redone
+        typer.secho(f"interrupted: the finished trials are stored in {out}; rerun the same "
+                    "command to resume", fg=typer.colors.YELLOW, err=True)  # fmt: skip
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
     bad = []
     for s in summaries:
         best = "no completed trial" if s.best_value is None else (
