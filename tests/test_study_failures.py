@@ -50,6 +50,18 @@ def _env(pythonpath: str | None = SRC) -> dict:
     return env
 
 
+def _env_without_tdsmc(tmp_path: Path) -> dict:
+    """An environment whose Python cannot import tdsmc, whether or not tdsmc is installed (CI
+    installs it; a developer may only have PYTHONPATH): a package of that name first on the path
+    that fails to import as a missing module does."""
+    block = tmp_path / "no-tdsmc" / "tdsmc"
+    block.mkdir(parents=True, exist_ok=True)
+    (block / "__init__.py").write_text(
+        'raise ModuleNotFoundError("No module named \'tdsmc\'", name="tdsmc")\n'
+    )
+    return _env(str(block.parent))
+
+
 def _count(db: Path) -> int:
     if not db.exists():
         return 0
@@ -146,8 +158,8 @@ def test_probe_runs_where_tdsmc_cannot_be_imported(tmp_path):
     blob.write_bytes(cloudpickle.dumps(_probe_function()))
     code = ("import pickle, sys; f = pickle.loads(open(sys.argv[1], 'rb').read()); "
             "print(repr(f()))")  # fmt: skip
-    r = subprocess.run([sys.executable, "-c", code, str(blob)], env=_env(None), cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code, str(blob)], env=_env_without_tdsmc(tmp_path),
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)  # fmt: skip
     assert r.returncode == 0, r.stderr
     answer = eval(r.stdout)  # noqa: S307 - our own repr of a dict of strings
     assert answer["ok"] is False and "No module named 'tdsmc'" in answer["error"]
@@ -165,7 +177,7 @@ def test_cli_dask_worker_without_tdsmc_exit_2(tmp_path):
     distributed = pytest.importorskip("distributed")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = _env(None)  # tdsmc is not installed: the workers cannot import it
+    env = _env_without_tdsmc(tmp_path)  # the workers cannot import tdsmc
     log = open(tmp_path / "dask.log", "w")
     procs = []
     try:
