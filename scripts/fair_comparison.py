@@ -21,6 +21,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _readme import check_or_write, replace_section  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 STUDY = ROOT / "studies" / "fair_comparison.toml"
@@ -163,11 +166,7 @@ def section(text: str) -> str:
 
 
 def replace(text: str, body: str) -> str:
-    begin, end = f"<!-- {NAME}:begin", f"<!-- {NAME}:end -->"
-    a = text.index(begin)
-    a = text.index("\n", a) + 1
-    b = text.index(end, a)
-    return text[:a] + body + "\n" + text[b:]
+    return replace_section(text, NAME, body + "\n")
 
 
 def main(argv=None) -> int:
@@ -199,15 +198,7 @@ def main(argv=None) -> int:
     doc = json.loads(args.result.read_text())
     text = args.readme.read_text()
     new = replace(text, render(doc))
-    if args.check:
-        if new != text:
-            print("README.md differs from the stored fair comparison", file=sys.stderr)
-            return 1
-        return 0
-    if new != text:
-        args.readme.write_text(new)
-        print(f"{args.readme} updated")
-    return 0
+    return check_or_write(args.readme, text, new, args.check, "the stored fair comparison")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,9 @@ import math
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _readme import check_or_write, replace_section  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 ORDER = ("ntsmc", "nftsmc", "gntsmc", "proposed")
@@ -261,11 +264,7 @@ def section(text: str, name: str) -> str:
 
 
 def replace(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- {name}:begin", f"<!-- {name}:end -->"
-    a = text.index(begin)
-    a = text.index("\n", a) + 1
-    b = text.index(end, a)
-    return text[:a] + body + "\n" + text[b:]
+    return replace_section(text, name, body + "\n")
 
 
 def main(argv=None) -> int:
@@ -284,15 +283,7 @@ def main(argv=None) -> int:
     benches = load_benches(args.bench_dir)
     if benches:
         new = replace(new, "speed", render_speed(benches))
-    if args.check:
-        if new != text:
-            print("README.md differs from the measured numbers", file=sys.stderr)
-            return 1
-        return 0
-    if new != text:
-        args.readme.write_text(new)
-        print(f"{args.readme} updated")
-    return 0
+    return check_or_write(args.readme, text, new, args.check, "the measured numbers")
 
 
 if __name__ == "__main__":

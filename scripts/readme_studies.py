@@ -28,6 +28,9 @@ ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 STUDIES = ("sampling", "model_error", "sensors")
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from _readme import check_or_write, replace_section  # noqa: E402
 
 from tdsmc.report.study import LABELS, load_study_data  # noqa: E402
 
@@ -222,11 +225,7 @@ RENDER = {"sampling": render_sampling, "model_error": render_model_error, "senso
 
 
 def replace(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- studies-{name}:begin", f"<!-- studies-{name}:end -->"
-    a = text.index(begin)
-    a = text.index("\n", a) + 1
-    b = text.index(end, a)
-    return text[:a] + body + text[b:]
+    return replace_section(text, f"studies-{name}", body)
 
 
 def main(argv=None) -> int:
@@ -258,15 +257,7 @@ def main(argv=None) -> int:
                   "it is (run the study to the end)", file=sys.stderr)  # fmt: skip
             continue
         new = replace(new, name, RENDER[name](data))
-    if args.check:
-        if new != text:
-            print("README.md differs from the studies' stores", file=sys.stderr)
-            return 1
-        return 0
-    if new != text:
-        args.readme.write_text(new)
-        print(f"{args.readme} updated")
-    return 0
+    return check_or_write(args.readme, text, new, args.check, "the studies' stores")
 
 
 if __name__ == "__main__":
