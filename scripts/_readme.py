@@ -34,3 +34,18 @@ def check_or_write(readme: Path, old: str, new: str, check: bool, what: str) -> 
         readme.write_text(new)
         print(f"{readme} updated")
     return 0
+
+
+def wrap_words(text: str, width: int = 96) -> list[str]:
+    """``text`` broken at spaces into lines of at most ``width`` characters (a word longer than
+    that stands on its own line); never breaks inside a word or a Markdown link."""
+    lines, cur = [], ""
+    for w in text.split(" "):
+        if cur and len(cur) + 1 + len(w) > width:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = f"{cur} {w}" if cur else w
+    if cur:
+        lines.append(cur)
+    return lines

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _readme import check_or_write, replace_section  # noqa: E402
+from _readme import check_or_write, replace_section, wrap_words  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -36,19 +36,6 @@ def _g(x, spec=".3g") -> str:
     return "n/a" if x is None else format(x, spec)
 
 
-def _wrap(text: str, width: int = 96) -> list[str]:
-    lines, cur = [], ""
-    for w in text.split(" "):
-        if cur and len(cur) + 1 + len(w) > width:
-            lines.append(cur)
-            cur = w
-        else:
-            cur = f"{cur} {w}" if cur else w
-    if cur:
-        lines.append(cur)
-    return lines
-
-
 def _ranking(summary: dict, which: str, key: str = "rmse_rad_median") -> list[str]:
     have = [(d[which][key], c) for c, d in summary.items() if which in d and d[which][key] is not None]
     return [c for _, c in sorted(have)]
@@ -59,7 +46,7 @@ def render(doc: dict) -> str:
     obj = doc["objective"]
     n_h = doc["n_holdout_conditions"]
     study = Path(doc["study"]).name
-    out = _wrap(
+    out = wrap_words(
         f"Would the baselines lose if they were tuned as carefully as the proposed controller? "
         f"Each controller of the paper was tuned by Optuna (TPE, seed {doc['seed']}) with the "
         f"same budget, {doc['trials_per_controller']} trials (diverged ones included), the same "
@@ -154,7 +141,7 @@ def render(doc: dict) -> str:
         + ". Reproduce: `tdsmc tune --study studies/fair_comparison.toml --controller all --out "
         "fair`, then `python scripts/fair_comparison.py --from fair`."
     )
-    out += _wrap(txt)
+    out += wrap_words(txt)
     return "\n".join(out)
 
 

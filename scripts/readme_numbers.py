@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _readme import check_or_write, replace_section  # noqa: E402
+from _readme import check_or_write, replace_section, wrap_words  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -42,7 +42,7 @@ def _pct(x: float) -> str:
 def render_results(s: dict) -> str:
     rm, paper = s["rmse"], s["paper_rmse"]
     n = len(rm["proposed"])
-    out = _wrap(
+    out = wrap_words(
         f"Table 2 of the paper (RMSE over {s['rmse_window_s'][0]:g}-{s['rmse_window_s'][1]:g} s, "
         f"rad) beside ours, from `tdsmc reproduce` on the {s['primary_plant']} plant "
         "(`tdsmc-reproduce/summary.json`):"
@@ -123,21 +123,8 @@ def render_results(s: dict) -> str:
             if r is not None
         )
         txt += f" The MuJoCo plant agrees with the closed form to within {_pct(d)} % in RMSE."
-    out += _wrap(txt)
+    out += wrap_words(txt)
     return "\n".join(out)
-
-
-def _wrap(text: str, width: int = 96) -> list[str]:
-    lines, cur = [], ""
-    for w in text.split(" "):
-        if cur and len(cur) + 1 + len(w) > width:
-            lines.append(cur)
-            cur = w
-        else:
-            cur = f"{cur} {w}" if cur else w
-    if cur:
-        lines.append(cur)
-    return lines
 
 
 def _range(xs, scale=1e6, spec=".1f") -> str:
@@ -162,7 +149,7 @@ def render_speed(b: dict) -> str:
         for k, v in b.items()
         if v.get("load_1_5_15_min_at_end")
     )
-    out = _wrap(
+    out = wrap_words(
         f"Measured by `benchmarks/` ({', '.join(f'`{k}.py`' for k in b)}; their JSON in "
         "`benchmarks/results/`) on "
         + (f"{any_b['cpu']}, {any_b['logical_cpus']} logical CPUs" if len(machines) == 1 else "several machines")
