@@ -606,12 +606,15 @@ class _MujocoSensing:
         return self.sub
 
 
-def _run_mujoco(li: LoopInputs, robot_params):
-    from .robots.mujoco_plant import MujocoPlant
-
-    plant = MujocoPlant(robot_params, dt_engine=li.K / li.substeps)
-    plant.reset(li.q0, li.qd0)
+def _mujoco_loop(li: LoopInputs, advance):
+    """The sample loop of both MuJoCo plants: status check, measurement
+    (:class:`_MujocoSensing`), the compiled controller sample (:func:`control_sample_into_for`),
+    the outputs; ``advance(t, tau_applied, sub)`` integrates one sample period from ``t`` with
+    the held ``tau_applied`` (or, with sensor/actuator models on, ``sub``: one torque per engine
+    step) and returns the new ``(q, qd)``. Returns ``(status_code, n_valid, outputs)``."""
     out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
+    ms = _MujocoSensing(li)
+    outs = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
     n_steps, n = li.q_ref.shape
     state = li.state.copy()
     q, qd = li.q0.copy(), li.qd0.copy()
@@ -619,9 +622,6 @@ def _run_mujoco(li: LoopInputs, robot_params):
     M0, h0 = np.zeros((n, n)), np.zeros(n)
     io = np.zeros((li.n_int, n))
     sample = control_sample_into_for(li.kernel, li.robot_kind)
-    ms = _MujocoSensing(li)
-    outs = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
-    h = li.K / li.substeps
     for k in range(n_steps):
         t = k * li.K
         st = _state_status(q, qd, li.max_q, li.max_qd)
@@ -638,16 +638,29 @@ def _run_mujoco(li: LoopInputs, robot_params):
             ms.joint_torque(k, out_ta)
         if k == n_steps - 1:
             break
-        if ms.on:  # one engine step at a time, each with its own torque
-            sub = ms.substep_torques(k)
+        q, qd = advance(t, tau_app, ms.substep_torques(k) if ms.on else None)
+    return 0, n_steps, outs
+
+
+def _run_mujoco(li: LoopInputs, robot_params):
+    """The FARA AT2's MuJoCo plant (:class:`tdsmc.robots.mujoco_plant.MujocoPlant`)."""
+    from .robots.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant(robot_params, dt_engine=li.K / li.substeps)
+    plant.reset(li.q0, li.qd0)
+    h = li.K / li.substeps
+
+    def advance(t, tau_app, sub):
+        if sub is not None:  # one engine step at a time, each with its own torque
             for j in range(li.substeps):
                 q, qd = plant.step(t + j * h, sub[j], 1, li.viscous, li.coulomb, li.d_joint,
                                    li.d_amp, li.d_omega, li.d_phase)  # fmt: skip
-            continue
+            return q, qd
         q, qd = plant.step(t, tau_app, li.substeps, li.viscous, li.coulomb, li.d_joint, li.d_amp,
                            li.d_omega, li.d_phase)  # fmt: skip
-        q, qd = q.copy(), qd.copy()
-    return 0, n_steps, outs
+        return q.copy(), qd.copy()
+
+    return _mujoco_loop(li, advance)
 
 
 def mujoco_robot_model(scenario, dt_engine: float):
@@ -733,44 +746,21 @@ def _run_mujoco_tree(li: LoopInputs, scenario):
     d.qpos[:] = li.q0
     d.qvel[:] = li.qd0
     mujoco.mj_forward(m, d)
-    out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
-    ms = _MujocoSensing(li)
-    out = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
-    n_steps, n = li.q_ref.shape
-    state = li.state.copy()
-    q, qd = li.q0.copy(), li.qd0.copy()
-    tau_cmd, tau_app = np.empty(n), np.empty(n)
-    M0, h0 = np.zeros((n, n)), np.zeros(n)
-    io = np.zeros((li.n_int, n))
-    sample = control_sample_into_for(li.kernel, li.robot_kind)
+    n = li.q0.shape[0]
     h = li.K / li.substeps
     qfrc = d.qfrc_applied
     dj = li.d_joint.astype(np.int64)
-    for k in range(n_steps):
-        t = k * li.K
-        st = _state_status(q, qd, li.max_q, li.max_qd)
-        if st != 0:
-            return st, k, out
-        q_c, qd_c = ms.measure(k, q, qd)
-        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q_c, qd_c,
-                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
-                    tau_app, io)  # fmt: skip
-        if not ok:
-            return 3, k, out
-        out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
-        if ms.on:
-            ms.joint_torque(k, out_ta)
-        if k == n_steps - 1:
-            break
-        sub = ms.substep_torques(k) if ms.on else None
+
+    def advance(t, tau_app, sub):
         for j in range(li.substeps):
             tau_F = friction(d.qvel, li.viscous, li.coulomb)
             tau_d = disturbance(t + j * h, n, dj, li.d_amp, li.d_omega, li.d_phase)
             np.subtract(tau_app if sub is None else sub[j], tau_d, out=qfrc)
-            qfrc -= tau_F
+            np.subtract(qfrc, tau_F, out=qfrc)  # in place: qfrc is MuJoCo's own array
             mujoco.mj_step(m, d)
-        q, qd = d.qpos.copy(), d.qvel.copy()
-    return 0, n_steps, out
+        return d.qpos.copy(), d.qvel.copy()
+
+    return _mujoco_loop(li, advance)
 
 
 def simulate(scenario="paper", controller="proposed", plant: str = "closed-form",
