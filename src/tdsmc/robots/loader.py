@@ -719,19 +719,8 @@ def _load_urdf(path: Path, name: str | None, locked_joints, ee_frame, source) ->
     except Exception as e:  # Pinocchio raises RuntimeError / ValueError with its own text
         raise RobotError(f"URDF {str(path)!r}: Pinocchio could not read it ({e})") from None
     _check_pin_joints(full, source)
-    locked = _resolve_locked(full, locked_joints, source)
-    pm = _reduce(full, locked)
-    if ee_frame is None:
-        ee_frame = pm.frames[len(pm.frames) - 1].name
-    return Robot(
-        name=name or root.get("name") or path.stem,
-        pin_model=pm,
-        source=source,
-        fmt="urdf",
-        ee_frame=ee_frame,
-        locked_joints=locked,
-        urdf_text=text,
-    )
+    return _robot_from_model(full, name or root.get("name") or path.stem, locked_joints,
+                             ee_frame, source, fmt="urdf", urdf_text=text)  # fmt: skip
 
 
 def _load_mjcf(path: Path, name: str | None, locked_joints, ee_frame, source) -> Robot:
@@ -762,19 +751,19 @@ def _load_mjcf(path: Path, name: str | None, locked_joints, ee_frame, source) ->
     opt = root.find("option")
     if opt is not None and opt.get("gravity"):
         full.gravity.linear = np.array([float(x) for x in opt.get("gravity").split()])
+    return _robot_from_model(full, name or root.get("model") or path.stem, locked_joints,
+                             ee_frame, source, fmt="mjcf", mjcf_path=path)  # fmt: skip
+
+
+def _robot_from_model(full, name: str, locked_joints, ee_frame, source, **file_fields) -> Robot:
+    """The :class:`Robot` of a full Pinocchio model read from a file: joints locked and removed,
+    the end-effector frame (default: the model's last frame)."""
     locked = _resolve_locked(full, locked_joints, source)
     pm = _reduce(full, locked)
     if ee_frame is None:
         ee_frame = pm.frames[len(pm.frames) - 1].name
-    return Robot(
-        name=name or root.get("model") or path.stem,
-        pin_model=pm,
-        source=source,
-        fmt="mjcf",
-        ee_frame=ee_frame,
-        locked_joints=locked,
-        mjcf_path=path,
-    )
+    return Robot(name=name, pin_model=pm, source=source, ee_frame=ee_frame,
+                 locked_joints=locked, **file_fields)  # fmt: skip
 
 
 def _load_fara(locked_joints, ee_frame) -> Robot:
