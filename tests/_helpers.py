@@ -15,3 +15,72 @@ def rk4_hold(q, qd, u, acc, K, substeps=2):
             qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
         )
     return q, qd
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@__import__("contextlib").contextmanager
+def dask_cluster(tmp_path, env, n_workers):
+    """A Dask scheduler and ``n_workers`` single-threaded workers on 127.0.0.1, started as
+    subprocesses with ``env`` (their output in ``tmp_path/dask.log``); yields the scheduler's
+    address once the workers have joined, and stops every process afterwards."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import distributed
+
+    address = f"tcp://127.0.0.1:{free_port()}"
+    port = address.rsplit(":", 1)[1]
+    procs = []
+    log = open(tmp_path / "dask.log", "w")
+    try:
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+             "--port", port, "--no-dashboard"],
+            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+        ))  # fmt: skip
+        for i in range(n_workers):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                 "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
+                 "--local-directory", str(tmp_path / f"w{i}")],
+                env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True,
+            ))  # fmt: skip
+        client = None
+        deadline = time.monotonic() + 60
+        while client is None:
+            try:
+                client = distributed.Client(address, timeout=5, set_as_default=False)
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        try:
+            client.wait_for_workers(n_workers, timeout=60)
+        finally:
+            client.close()
+        yield address
+    finally:
+        for p in reversed(procs):
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        for p in procs:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=15)
+        log.close()

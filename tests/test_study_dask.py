@@ -4,16 +4,12 @@
 from __future__ import annotations
 
 import os
-import signal
-import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
 import tdsmc
+from _helpers import dask_cluster
 from tdsmc.studies import run_study
 
 distributed = pytest.importorskip("distributed")
@@ -38,12 +34,6 @@ high = 10.0
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _rows(d):
     from tdsmc.studies.store import Store
 
@@ -55,51 +45,9 @@ def _rows(d):
 
 @pytest.fixture
 def cluster(tmp_path):
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    procs = []
-    log = open(tmp_path / "dask.log", "w")
-    try:
-        procs.append(subprocess.Popen(
-            [*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-            env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-        ))  # fmt: skip
-        for i in range(2):
-            procs.append(subprocess.Popen(
-                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
-                 "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
-                 "--local-directory", str(tmp_path / f"w{i}")],
-                env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-            ))  # fmt: skip
-        client = None
-        deadline = time.monotonic() + 60
-        while client is None:
-            try:
-                client = distributed.Client(address, timeout=5, set_as_default=False)
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.5)
-        try:
-            client.wait_for_workers(2, timeout=60)
-        finally:
-            client.close()
+    with dask_cluster(tmp_path, env, 2) as address:
         yield address
-    finally:
-        for p in reversed(procs):
-            try:
-                os.killpg(p.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        for p in procs:
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(timeout=15)
-        log.close()
 
 
 def test_dask_rows_equal_local_rows(tmp_path, cluster):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -16,6 +15,7 @@ from pathlib import Path
 import pytest
 
 import tdsmc
+from _helpers import dask_cluster, free_port
 from tdsmc.studies import StudyError, load_study, make_plan, run_study
 from tdsmc.studies import runner as study_runner
 from tdsmc.studies.plan import condition_scenario
@@ -75,12 +75,6 @@ def _count(db: Path) -> int:
         return 0
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_sigint_keeps_rows_exit_130_then_resume(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text(STUDY.format(samples=12, substeps=40))  # slow runs: SIGINT lands mid-study
@@ -127,7 +121,7 @@ def test_unanswered_scheduler_clean_error(tmp_path, monkeypatch):
     monkeypatch.setattr(study_runner, "SCHEDULER_TIMEOUT_S", 2.0)
     p = tmp_path / "s.toml"
     p.write_text(STUDY.format(samples=1, substeps=1))
-    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    address = f"tcp://127.0.0.1:{free_port()}"  # nothing listens there
     with pytest.raises(StudyError) as ei:
         run_study(p, tmp_path / "o", scheduler=address, progress=False)
     msg = str(ei.value)
@@ -174,37 +168,9 @@ def test_probe_runs_where_tdsmc_cannot_be_imported(tmp_path):
 
 
 def test_cli_dask_worker_without_tdsmc_exit_2(tmp_path):
-    distributed = pytest.importorskip("distributed")
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
+    pytest.importorskip("distributed")
     env = _env_without_tdsmc(tmp_path)  # the workers cannot import tdsmc
-    log = open(tmp_path / "dask.log", "w")
-    procs = []
-    try:
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-             "--port", str(port), "--no-dashboard"],
-            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-        ))  # fmt: skip
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
-             "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
-             "--local-directory", str(tmp_path / "w")],
-            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-        ))  # fmt: skip
-        deadline = time.monotonic() + 60
-        client = None
-        while client is None:
-            try:
-                client = distributed.Client(address, timeout=5, set_as_default=False)
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.5)
-        try:
-            client.wait_for_workers(1, timeout=60)
-        finally:
-            client.close()
+    with dask_cluster(tmp_path, env, 1) as address:
         p = tmp_path / "s.toml"
         p.write_text(STUDY.format(samples=1, substeps=1))
         r = subprocess.run(
@@ -217,16 +183,3 @@ def test_cli_dask_worker_without_tdsmc_exit_2(tmp_path):
         assert "cannot import tdsmc (ModuleNotFoundError: No module named 'tdsmc')" in r.stderr
         assert "nothing was run" in r.stderr
         assert _count(tmp_path / "o" / "study.db") == 0
-    finally:
-        for pr in reversed(procs):
-            try:
-                os.killpg(pr.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        for pr in procs:
-            try:
-                pr.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(pr.pid, signal.SIGKILL)
-                pr.wait(timeout=15)
-        log.close()
