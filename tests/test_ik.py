@@ -22,8 +22,9 @@ from tdsmc.reference import (
     make_reference,
     path_checks,
 )
+from tdsmc.resolve import preflight
 from tdsmc.robots import ik
-from tdsmc.scenario import ReferenceSection, Scenario, ScenarioError, load_scenario, preflight
+from tdsmc.scenario import ReferenceSection, Scenario, ScenarioError, load_scenario
 
 runner = CliRunner()
 K = 1e-3

@@ -359,7 +359,7 @@ def test_run_memory_counts_the_arrays_a_run_allocates(name):
     """``run_memory``'s reference and disturbance-table parts equal the bytes of the arrays
     themselves, for any number of joints (not 3-wide arrays)."""
     from tdsmc.reference import make_reference
-    from tdsmc.scenario import run_memory
+    from tdsmc.resolve import run_memory
 
     sc = Scenario.for_robot(name, time__duration_s=0.2, metrics__rmse_window_s=[0.1, 0.2],
                             time__substeps=2)  # fmt: skip

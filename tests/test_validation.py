@@ -1,6 +1,6 @@
 """Every input is checked before any work (issue "Validation before work").
 
-Each test here is a probe that, before the pre-flight (:func:`tdsmc.scenario.preflight`), either
+Each test here is a probe that, before the pre-flight (:func:`tdsmc.preflight`), either
 passed ``tdsmc check`` and then crashed inside the run, or crashed outright, or was silently
 accepted. docs/reliability.md lists them with what happened before and after.
 """

@@ -12,9 +12,8 @@ Quick use::
     res.rmse, res.status, res.save("run.npz")
 """
 
-__version__ = "0.1.0"
-
 from . import _jit  # noqa: F401  (configures numba's cache before any kernel compiles)
+from ._version import __version__  # noqa: F401  (tdsmc.__version__)
 from .controllers import (
     CTCParams,
     GNTSMCParams,
@@ -23,9 +22,10 @@ from .controllers import (
     ProposedParams,
 )
 from .params import load_params
+from .resolve import preflight
 from .result import Result
 from .robots.loader import load_robot
-from .scenario import Scenario, ScenarioError, load_scenario, preflight
+from .scenario import Scenario, ScenarioError, load_scenario
 from .sim import simulate, simulate_many
 
 __all__ = [

@@ -55,7 +55,7 @@ def _version() -> str:
     try:
         return md.version("tdsmc")
     except md.PackageNotFoundError:  # running from a source tree
-        from . import __version__
+        from ._version import __version__
 
         return __version__
 
@@ -472,7 +472,8 @@ def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path."
     from .controllers import ControllerError
     from .gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
     from .reference import path_checks
-    from .scenario import ScenarioError, preflight
+    from .resolve import preflight
+    from .scenario import ScenarioError
     from .sim import controller_for
 
     try:

@@ -146,7 +146,7 @@ def _tdsmc_version() -> str:
     try:
         return md.version("tdsmc")
     except md.PackageNotFoundError:
-        from . import __version__
+        from ._version import __version__
 
         return __version__
 

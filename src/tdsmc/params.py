@@ -42,7 +42,7 @@ class ParamsFileError(ControllerError):
 
 
 def _show(v) -> str:
-    from .scenario import _show as show
+    from .scenario.errors import _show as show
 
     return show(v)
 

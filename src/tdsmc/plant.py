@@ -19,49 +19,13 @@ evaluating its sines at every stage.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ._jit import njit, njit_inline
+from .forces import _disturbance_term, _friction1, disturbance, friction  # noqa: F401  (re-exported)
 from .robots import fara_at2 as _fara
 from .robots import rbd as _rbd
 from .robots.fara_at2 import as3
-
-
-@njit
-def _friction1(v, viscous, coulomb):
-    """tau_F of one joint at velocity ``v``."""
-    s = 0.0
-    if v > 0.0:
-        s = 1.0
-    elif v < 0.0:
-        s = -1.0
-    return viscous * v + coulomb * s
-
-
-@njit
-def _disturbance_term(t, amp, omega, phase):
-    return amp * math.sin(omega * t + phase)
-
-
-@njit
-def friction(qd, viscous, coulomb):
-    """tau_F(qd) = viscous * qd + coulomb * sign(qd) (section 4), per joint."""
-    n = qd.shape[0]
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = _friction1(qd[i], viscous[i], coulomb[i])
-    return out
-
-
-@njit
-def disturbance(t, n_dof, d_joint, d_amp, d_omega, d_phase):
-    """tau_d(t) = sum_k amp_k sin(omega_k t + phase_k) on joint ``d_joint[k]`` (section 4)."""
-    out = np.zeros(n_dof)
-    for k in range(d_joint.shape[0]):
-        out[d_joint[k]] += _disturbance_term(t, d_amp[k], d_omega[k], d_phase[k])
-    return out
 
 
 @njit

@@ -660,8 +660,8 @@ def reproduce(
     """
     from ..controllers import PAPER_CONTROLLERS, resolve
     from ..io import RunDir, versions
-    from ..scenario import Scenario, load_scenario, preflight
-    from ..sim import PLANTS
+    from ..resolve import PLANTS, preflight
+    from ..scenario import Scenario, load_scenario
 
     t_start = time.perf_counter()
     if not isinstance(scenario, Scenario):

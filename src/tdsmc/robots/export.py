@@ -138,40 +138,60 @@ class JointProperties:
 
     @classmethod
     def from_scenario(cls, scenario, params: FaraAT2Params | None = None) -> JointProperties:
-        """The joint properties a scenario implies for the arm ``params``.
+        """The joint properties a scenario implies for the arm ``params`` (any object with a
+        scenario's fields: ``time``, ``robot.elbow``, ``reference``, ``initial``, ``limits``,
+        ``divergence``, ``friction``; this module imports no scenario): :meth:`from_task` of its
+        time grid, Cartesian path, initial offset, limits and friction."""
+        spec = scenario.reference
+        n_steps = round(scenario.time.duration_s / scenario.time.sample_time_s) + 1
+        return cls.from_task(
+            np.arange(n_steps, dtype=np.float64) * scenario.time.sample_time_s,
+            (spec.offset_m, spec.amplitude_m, spec.omega_rad_s, spec.phase_rad),
+            q_offset=scenario.initial.q_offset_rad, tau_max=scenario.limits.tau_max,
+            qd_max=scenario.divergence.max_abs_qd_rad_s, viscous=scenario.friction.viscous,
+            coulomb=scenario.friction.coulomb, elbow=scenario.robot.elbow, params=params,
+        )  # fmt: skip
 
-        * ``tau_max``, ``viscous``, ``coulomb``: the scenario's ``[limits]`` and ``[friction]``.
+    @classmethod
+    def from_task(cls, t, path, *, q_offset, tau_max, qd_max, viscous, coulomb, elbow=-1,
+                  params: FaraAT2Params | None = None) -> JointProperties:  # fmt: skip
+        """The joint properties of a task of the arm ``params``: ``t`` the time grid (s), ``path``
+        the tool point's ``(offset, amplitude, omega, phase)`` sinusoids
+        (:func:`tdsmc.section4.sinusoids`), mapped to joint space on the IK branch ``elbow``.
+
+        * ``tau_max``, ``viscous``, ``coulomb``: as given (the scenario's ``[limits]`` and
+          ``[friction]``).
         * ``q_min``, ``q_max``: the task's range, i.e. the smallest box holding the reference path
           over the whole run (its extrema located on the sample grid and refined on the
-          continuous path by a bounded scalar search) and the initial state ``q(0)``. The model
-          has no mechanical joint limits (the manufacturer's are not public): these are the
-          range the task needs, not stops. A controller's tracking error takes the arm slightly
-          beyond them (by up to 2.5e-4 rad on the paper's run, measured).
+          continuous path by a bounded scalar search) and the initial state
+          ``q(0) = q_d(0) + q_offset``. The model has no mechanical joint limits (the
+          manufacturer's are not public): these are the range the task needs, not stops. A
+          controller's tracking error takes the arm slightly beyond them (by up to 2.5e-4 rad on
+          the paper's run, measured).
         * ``qd_max``: the model has no velocity limits; URDF requires one, so the scenario's
           divergence bound ``max_abs_qd_rad_s`` is written (beyond it a run counts as diverged).
         * ``armature``: 0 (the model has no rotor inertia).
         """
         from scipy.optimize import minimize_scalar
 
-        from ..reference import cartesian_path
+        from ..section4 import sinusoids
         from . import fara_at2 as _fara
 
         p = _params(params)
         rp = p.packed()
-        elbow = float(scenario.robot.elbow)
-        spec = scenario.reference
+        elbow = float(elbow)
 
         def q_at(tt: float) -> np.ndarray:
-            return _fara.ik(np.ascontiguousarray(cartesian_path(tt, spec)[0]), rp, elbow)
+            return _fara.ik(np.ascontiguousarray(sinusoids(tt, *path)[0]), rp, elbow)
 
-        t = scenario.time_grid()
+        t = np.asarray(t, dtype=np.float64)
         q = np.array([q_at(tt) for tt in t])
         if not np.isfinite(q).all():
             raise ValueError(
                 "JointProperties.from_scenario: the scenario's path is out of reach of this "
                 "arm; pass JointProperties(...) with explicit q_min, q_max"
             )
-        q0 = q[0] + np.asarray(scenario.initial.q_offset_rad, dtype=np.float64)
+        q0 = q[0] + np.asarray(q_offset, dtype=np.float64)
         lo, hi = [], []
         for j in range(3):
             ext = []
@@ -191,25 +211,32 @@ class JointProperties:
             lo.append(min(ext[0], float(q0[j])))
             hi.append(max(ext[1], float(q0[j])))
         return cls(
-            tau_max=tuple(scenario.limits.tau_max),
+            tau_max=tuple(tau_max),
             q_min=tuple(lo),
             q_max=tuple(hi),
-            qd_max=(float(scenario.divergence.max_abs_qd_rad_s),) * 3,
-            viscous=tuple(scenario.friction.viscous),
-            coulomb=tuple(scenario.friction.coulomb),
+            qd_max=(float(qd_max),) * 3,
+            viscous=tuple(viscous),
+            coulomb=tuple(coulomb),
         )
 
     @classmethod
     def paper(cls, params: FaraAT2Params | None = None) -> JointProperties:
-        """:meth:`from_scenario` of the paper's scenario (``tdsmc.scenario.Scenario()``)."""
+        """:meth:`from_task` of the paper's section-4 task (:mod:`tdsmc.section4`; the same as
+        :meth:`from_scenario` of ``tdsmc.scenario.Scenario()``)."""
         return _paper_joints(_params(params))
 
 
 @functools.lru_cache(maxsize=8)
 def _paper_joints(params: FaraAT2Params) -> JointProperties:
-    from ..scenario import Scenario
+    from .. import section4 as s4
 
-    return JointProperties.from_scenario(Scenario(), params)
+    n_steps = round(s4.DURATION_S / s4.SAMPLE_TIME_S) + 1
+    return JointProperties.from_task(
+        np.arange(n_steps, dtype=np.float64) * s4.SAMPLE_TIME_S,
+        (s4.PATH_OFFSET_M, s4.PATH_AMPLITUDE_M, s4.PATH_OMEGA_RAD_S, s4.PATH_PHASE_RAD),
+        q_offset=s4.Q_OFFSET_RAD, tau_max=s4.TAU_MAX, qd_max=s4.MAX_ABS_QD_RAD_S,
+        viscous=s4.FRICTION_VISCOUS, coulomb=s4.FRICTION_COULOMB, elbow=s4.ELBOW, params=params,
+    )  # fmt: skip
 
 
 def _joints(joints: JointProperties | None, p: FaraAT2Params) -> JointProperties:

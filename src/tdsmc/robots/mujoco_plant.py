@@ -9,7 +9,7 @@ the torque reaches the plant; friction and the disturbance of eq. (25) once per 
     qfrc_applied = tau_applied - tau_d(t_k) - tau_F(qd_k),   t_k = t + k * dt_engine
 
 with ``tau_F`` and ``tau_d`` computed by the same functions as the closed-form plant
-(:func:`tdsmc.plant.friction`, :func:`tdsmc.plant.disturbance`). Within one engine step they
+(:func:`tdsmc.forces.friction`, :func:`tdsmc.forces.disturbance`). Within one engine step they
 are held constant (MuJoCo's RK4 holds ``qfrc_applied`` over its four stages), whereas
 :func:`tdsmc.plant.rk4_step` re-evaluates them at every stage; with zero friction and
 disturbance the two plants integrate the same ODE with the same RK4 tableau.
@@ -29,7 +29,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..plant import disturbance, friction
+from ..forces import disturbance, friction
 from .export import to_mjcf
 from .fara_at2 import FaraAT2Params
 

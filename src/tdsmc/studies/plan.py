@@ -23,7 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario import Scenario, ScenarioError, _show, preflight
+from ..resolve import preflight
+from ..scenario import Scenario, ScenarioError
+from ..scenario.errors import _show
 from .spec import Study, StudyError, apply_controller_fields, split_values
 
 __all__ = ["Condition", "Plan", "PlannedRun", "controller_params", "make_plan", "run_id"]

@@ -119,7 +119,7 @@ def open_study(
     store = Store(out)
     info = store.info()
     if info is None:
-        from .. import __version__
+        from .._version import __version__
 
         store.initialise(study, plan, __version__)
         return study, plan, store
@@ -290,8 +290,8 @@ def _run_dask(address: str, plan: Plan, pending, n_dof: int, write) -> None:
     except ImportError:
         raise StudyError(["--scheduler: dask distributed is not installed; expected "
                           "'pip install dask distributed' or no --scheduler"]) from None  # fmt: skip
-    from .. import __version__
     from .._jit import _source_hash
+    from .._version import __version__
 
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)

@@ -39,7 +39,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..scenario import Scenario, ScenarioError, _did_you_mean, _Expect, _show, load_scenario
+from ..scenario import Scenario, ScenarioError, load_scenario
+from ..scenario.errors import _did_you_mean, _Expect, _show
 
 __all__ = [
     "Factor",

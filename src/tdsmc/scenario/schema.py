@@ -1,0 +1,579 @@
+"""The scenario: one experiment as a frozen, validated model (:class:`Scenario`), its
+cross-field rules, and how two scenarios differ.
+
+``Scenario()`` is the paper's section-4 scenario. Building one checks every field (types,
+ranges, finiteness) and the rules that relate fields to each other; for a robot other than the
+paper's closed-form FARA AT2 it also loads the robot (:mod:`tdsmc.scenario.robot`, cached) to
+fill in the fields the file leaves to the robot (its limits, a task inside them, friction and
+disturbance scaled to it) and to check every per-joint field against its joints. Everything
+that needs more than the robot's description (the reference path and its IK, the initial
+state, the memory of a run, the controller, the plant, J_bar) is checked later, by
+:func:`tdsmc.resolve.resolve` (``tdsmc check``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import BaseModel, Field, ValidationError, model_validator
+
+from ..robots.fara_at2 import FaraAT2
+from ..robots.ik import chain
+from .errors import ScenarioError, _Expect, _Problems, _show
+from .fields import (
+    _INT64_MAX,
+    MAX_SAMPLES,
+    PER_JOINT_FIELDS,
+    ROBOT_N_DOF,
+    _int,
+    _Model,
+)
+from .robot import check_joint_task, load_robot_cached, robot_defaults
+from .sections import (
+    _PAPER_DESCRIPTION,
+    ActuatorSection,
+    DisturbanceSection,
+    DivergenceSection,
+    FrictionSection,
+    InitialSection,
+    JointReferenceSection,
+    LimitsSection,
+    MetricsSection,
+    ReferenceSection,
+    RobotSection,
+    SensorsSection,
+    TimeSection,
+    UncertaintySection,
+)
+from .toml import _limit_nesting, _parse_toml, _resolve_robot_paths, _set_path, _to_toml
+
+
+class Scenario(_Model):
+    """One experiment. ``Scenario()`` is the paper's section-4 scenario."""
+
+    name: Annotated[str, Field(min_length=1), _Expect("a non-empty string")] = "paper"
+    description: Annotated[str, _Expect("a string")] = _PAPER_DESCRIPTION
+    seed: _int(ge=0, le=_INT64_MAX, text="an integer >= 0 and < 2**63") = 0
+    time: TimeSection = Field(default_factory=TimeSection)
+    robot: RobotSection = Field(default_factory=RobotSection)
+    reference: ReferenceSection | None = Field(default_factory=ReferenceSection)
+    joint_reference: JointReferenceSection | None = None
+    friction: FrictionSection = Field(default_factory=FrictionSection)
+    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
+    uncertainty: UncertaintySection = Field(default_factory=UncertaintySection)
+    limits: LimitsSection = Field(default_factory=LimitsSection)
+    sensors: SensorsSection = Field(default_factory=SensorsSection)
+    actuator: ActuatorSection = Field(default_factory=ActuatorSection)
+    initial: InitialSection = Field(default_factory=InitialSection)
+    metrics: MetricsSection = Field(default_factory=MetricsSection)
+    divergence: DivergenceSection = Field(default_factory=DivergenceSection)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _robot_defaults(cls, data: Any) -> Any:
+        # The per-joint defaults of the fields below are the FARA AT2's (the paper's). For any
+        # other robot, a field left out gets that robot's default (tdsmc.reference.robot_defaults):
+        # its effort limits, a joint-space task inside its limits, friction and disturbance
+        # scaled to its torque limits.
+        if not isinstance(data, Mapping):
+            return data
+        robot = data.get("robot", {})
+        if isinstance(robot, BaseModel):
+            robot = robot.model_dump(mode="python")
+        if not isinstance(robot, Mapping):
+            return data
+        model = robot.get("model", None if ("urdf" in robot or "mjcf" in robot) else "fara_at2")
+        if model == "fara_at2":
+            if "joint_reference" in data and "reference" not in data:
+                data = {**data, "reference": None}
+            return data
+        try:
+            defaults = robot_defaults(RobotSection.model_validate(robot))
+        except Exception:  # noqa: BLE001 - reported by the field validators / _check below
+            return data
+        out = dict(data)
+        cartesian = out.get("reference") is not None and "joint_reference" not in out
+        if cartesian:  # a Cartesian [reference] of this robot (numerical IK)
+            defaults["name"] = f"{defaults['name'].removesuffix('_task')}_cartesian"
+            defaults["description"] = (
+                f"{RobotSection.model_validate(robot).display_name} tracking a Cartesian path "
+                "of its end-effector ([reference], numerical IK: tdsmc.robots.ik); the other "
+                "fields the robot's defaults (tdsmc.reference.robot_defaults)."
+            )
+        for sec, fields in defaults.items():
+            if sec in ("name", "description"):
+                out.setdefault(sec, fields)
+                continue
+            if sec == "joint_reference":
+                if "reference" not in out and "joint_reference" not in out:
+                    out["joint_reference"] = fields
+                    out["reference"] = None
+                elif "joint_reference" in out and "reference" not in out:
+                    out["reference"] = None
+                continue
+            given = out.get(sec, {})
+            if isinstance(given, BaseModel):
+                given = given.model_dump(mode="python")
+            if not isinstance(given, Mapping):
+                continue
+            out[sec] = {**fields, **given}
+        return out
+
+    @model_validator(mode="after")
+    def _check(self) -> Scenario:
+        problems = _cross_problems(lambda path, whole=True: _get_path(self, path))
+        problems.extend(self._robot_problems())
+        if problems:
+            raise _Problems(problems)
+        return self
+
+    def _robot_problems(self) -> list[tuple[tuple[str | int, ...], Any, str]]:
+        """The rules that need the robot: one entry per joint of a robot other than the paper's
+        (loaded from its file), the task's kind and its limits."""
+        problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+        model = self.robot.display_name
+        closed_form = self.robot.model in ROBOT_N_DOF and not self.robot.locked_joints
+        robot = None  # the paper's robot is not loaded to validate its scenario
+        if closed_form and self.robot.end_effector not in (None, "tool"):
+            problems.append((("robot", "end_effector"), self.robot.end_effector,
+                             "'tool' for fara_at2 (its closed-form inverse kinematics)"))  # fmt: skip
+        if not closed_form or self.joint_reference is not None:
+            try:
+                robot = self.robot_info()
+            except ValueError as exc:
+                if self.robot.end_effector is not None and str(exc).startswith("ee_frame"):
+                    return [(("robot", "end_effector"), self.robot.end_effector,
+                             f"a frame of {model}: {str(exc).partition('; expected ')[2]}")]  # fmt: skip
+                key = next(k for k in ("model", "urdf", "mjcf") if getattr(self.robot, k))
+                return [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
+        if not closed_form:  # the closed form's per-joint fields: _cross_problems
+            n = robot.n_dof
+            for sec, key in PER_JOINT_FIELDS:
+                v = getattr(getattr(self, sec), key)
+                if isinstance(v, tuple) and len(v) != n:
+                    problems.append(
+                        ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
+                    )
+            for i, term in enumerate(self.disturbance.terms):
+                if term.joint >= n:
+                    problems.append(
+                        (
+                            ("disturbance", "terms", i, "joint"),
+                            term.joint,
+                            f"a joint index in 0..{n - 1} ({model} has {n} joints)",
+                        )
+                    )
+        if (self.reference is None) == (self.joint_reference is None):
+            problems.append(
+                (
+                    ("reference",),
+                    None if self.reference is None else self.reference,
+                    "exactly one of [reference] (a Cartesian path) and [joint_reference]",
+                )
+            )
+        elif self.reference is not None and not closed_form:
+            try:
+                n_move = int(chain(robot).on_chain.sum())
+            except ValueError as exc:  # a frame fixed to the base
+                n_move = None
+                problems.append((("robot", "end_effector"), robot.ee_frame, f"a frame moved by "
+                                 f"the arm's joints ({exc})"))  # fmt: skip
+            if n_move is not None and n_move < 3:
+                problems.append((("reference",), self.reference, (
+                    f"[joint_reference] for {model} (a Cartesian [reference] moves the end "
+                    f"effector's point in 3-D: it needs at least 3 joints moving frame "
+                    f"{robot.ee_frame!r}, which has {n_move})")))  # fmt: skip
+        if self.joint_reference is not None:
+            problems.extend(check_joint_task(self.joint_reference, robot))
+        return problems
+
+    # ------------------------------------------------------------------ construction helpers
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str | None = None) -> Scenario:
+        """Validate a (TOML-shaped) mapping; raise :class:`ScenarioError` listing all problems.
+
+        Partial data is not the paper: without ``name`` it is ``"paper+overrides"``, without
+        ``description`` the description lists what differs from the paper
+        (:func:`describe_changes`). ``from_dict({})`` is the paper.
+        """
+        if isinstance(data, (Mapping, list, tuple)):
+            data = _limit_nesting(data)
+        try:
+            sc = cls.model_validate(data)
+            if isinstance(data, Mapping) and data and not {"name", "description"} <= set(data):
+                changed = bool(_changes(sc, Scenario()))
+                update = {}
+                if "name" not in data and changed:
+                    update["name"] = "paper+overrides"
+                if "description" not in data and changed:
+                    update["description"] = describe_changes(sc)
+                sc = sc.model_copy(update=update)
+            return sc
+        except ValidationError as exc:
+            raise ScenarioError.from_validation_error(exc, cls, source=source, data=data) from None
+        except RecursionError:  # pragma: no cover - _limit_nesting prevents it
+            raise ScenarioError(["data nested too deeply"], source=source) from None
+
+    @classmethod
+    def _problems_of_raw_data(cls, data: Mapping[str, Any], bad_locs):
+        """The cross-field problems of raw (unvalidated) ``data`` among the fields that did
+        validate (``bad_locs``: where validation failed), so that one error lists them all
+        (:meth:`ScenarioError.from_validation_error`)."""
+        return _cross_problems(_raw_getter(data, bad_locs))
+
+    @classmethod
+    def from_toml(
+        cls, text: str, *, source: str | None = None, base_dir: str | Path | None = None
+    ) -> Scenario:
+        """Parse and validate TOML text; a relative ``robot.urdf`` / ``robot.mjcf`` path is
+        taken relative to ``base_dir`` (the scenario file's folder) when it is given."""
+        data = _parse_toml(text, source)
+        _resolve_robot_paths(data, base_dir)
+        return cls.from_dict(data, source=source)
+
+    @classmethod
+    def for_robot(cls, robot: str | Path, locked_joints=(), **overrides: Any) -> Scenario:
+        """The default scenario of a robot: a bundled name (``"panda"``, ``"ur5"``; ``"fara_at2"``
+        gives the paper's scenario) or a ``.urdf`` / ``.xml`` (MJCF) path, with every
+        robot-dependent field from :func:`tdsmc.reference.robot_defaults`; ``overrides`` as
+        for :meth:`with_overrides` (dotted paths with ``__``)."""
+        robot = str(robot)
+        suffix = Path(robot).suffix.lower()
+        if suffix == ".urdf":
+            sec: dict[str, Any] = {"urdf": str(Path(robot).expanduser().resolve())}
+        elif suffix in (".xml", ".mjcf"):
+            sec = {"mjcf": str(Path(robot).expanduser().resolve())}
+        elif suffix or "/" in robot:  # another file: the loader names what it expects
+            sec = {"urdf": robot}
+        else:
+            sec = {"model": robot}
+        if locked_joints:
+            sec["locked_joints"] = list(locked_joints)
+        sc = cls.from_dict({"robot": sec})
+        if sc.robot.model != "fara_at2":
+            d = robot_defaults(sc.robot)
+            sc = sc.model_copy(update={"name": d["name"], "description": d["description"]})
+        return sc.with_overrides(**overrides) if overrides else sc
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (lists, not tuples), TOML/JSON-shaped; ``from_dict`` inverts it.
+        Optional sections and fields that are not set (``None``) are left out, as in TOML."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+    def to_toml(self) -> str:
+        """TOML text of every field; ``Scenario.from_toml(s.to_toml()) == s``."""
+        return _to_toml(self)
+
+    def replace(self, path: str, value: Any) -> Scenario:
+        """Validated copy with the field at dotted ``path`` set, e.g. ``("time.substeps", 4)``.
+
+        Vector components and disturbance terms are addressed by 0-based index:
+        ``"limits.tau_max.1"``, ``"disturbance.terms.0.amplitude"``.
+        """
+        return self.with_overrides({path: value})
+
+    def with_overrides(
+        self, overrides: Mapping[str, Any] | None = None, /, **kwargs: Any
+    ) -> Scenario:
+        """Validated copy with several fields set.
+
+        ``overrides`` maps dotted paths to values; keyword arguments use ``__`` for the dots
+        (``with_overrides(time__substeps=4, seed=3)``). Unless the overrides set them, a copy
+        that differs gets its own identity: the name gains ``+overrides`` (``"paper"`` ->
+        ``"paper+overrides"``) and the description lists the changes (:func:`describe_changes`).
+        """
+        items = dict(overrides or {})
+        items.update({k.replace("__", "."): v for k, v in kwargs.items()})
+        data: Any = self.model_dump(mode="python")
+        for path, value in items.items():
+            data = _set_path(data, path.split("."), value, path)
+        new = type(self).from_dict(data)
+        if not _changes(new, self):
+            return new
+        suffix = "+overrides"
+        generated = self.description == _PAPER_DESCRIPTION or self.description.startswith(
+            _CHANGES_PREFIX
+        )
+        update = {}
+        if generated and self.name in ("paper", "paper" + suffix) and not _changes(new, Scenario()):
+            # overridden back to the paper's values: the paper again
+            update = {"name": "paper", "description": _PAPER_DESCRIPTION}
+        else:
+            # a changed scenario is not the one it came from: "paper" -> "paper+overrides"
+            update["name"] = self.name if self.name.endswith(suffix) else self.name + suffix
+            update["description"] = (
+                describe_changes(new) if generated else describe_changes(new, base=self)
+            )
+        update = {k: v for k, v in update.items() if k not in items}
+        return new.model_copy(update=update)
+
+    # ---------------------------------------------------------------- accessors for the sim
+
+    @property
+    def n_dof(self) -> int:
+        """Number of joints of the scenario's robot (locked joints removed)."""
+        if self.robot.model in ROBOT_N_DOF and not self.robot.locked_joints:
+            return ROBOT_N_DOF[self.robot.model]
+        return self.robot_info().n_dof
+
+    def robot_info(self):
+        """The scenario's robot as :func:`tdsmc.load_robot` returns it (limits, dynamics,
+        the compiled model); loaded once per (robot section, file modification time)."""
+        return load_robot_cached(self.robot)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of samples ``round(duration / sample_time) + 1`` (t_k = k K, k = 0..n-1)."""
+        return round(self.time.duration_s / self.time.sample_time_s) + 1
+
+    def time_grid(self) -> np.ndarray:
+        """Sample times ``t_k = k * sample_time_s``, shape (n_steps,), float64."""
+        return np.arange(self.n_steps, dtype=np.float64) * self.time.sample_time_s
+
+    def friction_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(viscous, coulomb)`` as float64 arrays of shape (n_dof,) for :mod:`tdsmc.plant`."""
+        return (
+            np.array(self.friction.viscous, dtype=np.float64),
+            np.array(self.friction.coulomb, dtype=np.float64),
+        )
+
+    def disturbance_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(joint int64, amplitude, omega, phase float64)``, one entry per term, for the plant."""
+        terms = self.disturbance.terms
+        return (
+            np.array([t.joint for t in terms], dtype=np.int64),
+            np.array([t.amplitude for t in terms], dtype=np.float64),
+            np.array([t.omega_rad_s for t in terms], dtype=np.float64),
+            np.array([t.phase_rad for t in terms], dtype=np.float64),
+        )
+
+    def disturbance_at(self, t: float) -> np.ndarray:
+        """tau_d(t), shape (n_dof,) (pure Python; the plant uses the compiled version)."""
+        out = np.zeros(self.n_dof)
+        for term in self.disturbance.terms:
+            out[term.joint] += term.amplitude * math.sin(term.omega_rad_s * t + term.phase_rad)
+        return out
+
+    def tau_max_array(self) -> np.ndarray:
+        """Upper torque limits, float64 (n_dof,); the lower limits are ``-tau_max``."""
+        return np.array(self.limits.tau_max, dtype=np.float64)
+
+    def tau_min_array(self) -> np.ndarray:
+        """Lower torque limits ``-tau_max``, float64 (n_dof,)."""
+        return -self.tau_max_array()
+
+    def robot_model(self):
+        """The closed-form FARA AT2 (:class:`~tdsmc.robots.fara_at2.FaraAT2`) of the paper's
+        scenario; for any other robot see :meth:`robot_info`."""
+        if self.robot.model != "fara_at2":
+            raise ValueError(
+                f"robot_model(): the closed-form model exists for fara_at2 only, not for "
+                f"{self.robot.display_name!r}; use robot_info()"
+            )
+        return FaraAT2(elbow=self.robot.elbow)
+
+
+
+class _Bad:
+    """Marker: the field at this path did not validate (its cross-field checks are skipped)."""
+
+
+_BAD = _Bad()
+
+
+def _get_path(node: Any, path: tuple[str | int, ...]) -> Any:
+    for part in path:
+        node = node[part] if isinstance(part, int) else getattr(node, part)
+    return node
+
+
+def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
+    """The rules that relate fields to each other; ``get(path)`` gives a field's value or _BAD.
+
+    Run by the model validator on a valid scenario, and on the raw data of an invalid one (with
+    the fields that failed marked _BAD), so that every problem is reported in one pass.
+    """
+    problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    model = get(("robot", "model"))
+    n = ROBOT_N_DOF.get(model) if isinstance(model, str) else None
+    if get(("robot", "locked_joints")):  # any other robot: Scenario._robot_problems
+        n = None
+    if n is not None:
+        for sec, key in PER_JOINT_FIELDS:
+            v = get((sec, key))
+            if isinstance(v, (list, tuple)) and len(v) != n:
+                problems.append(
+                    ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
+                )
+        terms = get(("disturbance", "terms"), False)
+        n_terms = len(terms) if isinstance(terms, (list, tuple)) else 0
+        for i in range(n_terms):
+            joint = get(("disturbance", "terms", i, "joint"))
+            if not isinstance(joint, _Bad) and joint >= n:
+                problems.append(
+                    (
+                        ("disturbance", "terms", i, "joint"),
+                        joint,
+                        f"a joint index in 0..{n - 1} ({model} has {n} joints)",
+                    )
+                )
+    T, K = get(("time", "duration_s")), get(("time", "sample_time_s"))
+    if not isinstance(T, _Bad) and not isinstance(K, _Bad):
+        steps = T / K
+        if not math.isfinite(steps):
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"a sample time giving a finite number of steps over time.duration_s ({T!r})",
+                )
+            )
+        elif abs(steps - round(steps)) > 1e-9 * steps:
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"a sample time dividing time.duration_s ({T!r}) into a whole number of "
+                    f"steps (it gives {steps:.6g})",
+                )
+            )
+        elif round(steps) + 1 > MAX_SAMPLES:
+            problems.append(
+                (
+                    ("time", "sample_time_s"),
+                    K,
+                    f"at most {MAX_SAMPLES} samples over time.duration_s ({T!r}); "
+                    f"it gives {round(steps) + 1}",
+                )
+            )
+    problems.extend(_sensing_problems(get, T, K))
+    window = get(("metrics", "rmse_window_s"))
+    if not isinstance(T, _Bad) and not isinstance(window, _Bad) and window[1] > T:
+        problems.append(
+            (("metrics", "rmse_window_s", 1), window[1], f"a number <= time.duration_s ({T!r})")
+        )
+    cutoff = get(("metrics", "chattering_cutoff_hz"))
+    if not isinstance(K, _Bad) and not isinstance(cutoff, _Bad):
+        nyquist = 0.5 / K
+        if cutoff >= nyquist:
+            problems.append(
+                (
+                    ("metrics", "chattering_cutoff_hz"),
+                    cutoff,
+                    f"a number < the Nyquist frequency 0.5 / time.sample_time_s = {nyquist:g} Hz",
+                )
+            )
+    return problems
+
+
+def _sensing_problems(get, T: Any, K: Any) -> list[tuple[tuple[str | int, ...], Any, str]]:
+    """[sensors], [actuator] and the random disturbance against the time grid: a delay shorter
+    than the run, a random disturbance's bandwidth that its realisation can resolve (at least
+    one frequency 1 / (2 duration) and below the sampling Nyquist frequency)."""
+    problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    if isinstance(T, _Bad) or isinstance(K, _Bad) or not (T > 0 and K > 0):
+        return problems
+    steps = T / K
+    if not math.isfinite(steps):
+        return problems
+    n_steps = round(steps) + 1
+    for sec in ("sensors", "actuator"):
+        d = get((sec, "delay_samples"))
+        if isinstance(d, int) and not isinstance(d, bool) and d >= n_steps:
+            problems.append(
+                ((sec, "delay_samples"), d, f"fewer than the run's {n_steps} samples "
+                 "(time.duration_s / time.sample_time_s + 1)")  # fmt: skip
+            )
+    std = get(("disturbance", "random_std_nm"))
+    bw = get(("disturbance", "random_bandwidth_hz"))
+    on = isinstance(std, (int, float, list, tuple)) and not isinstance(std, bool) and (
+        any(std) if isinstance(std, (list, tuple)) else bool(std)
+    )
+    if on and isinstance(bw, (int, float)) and not isinstance(bw, bool):
+        lo, hi = 1.0 / (2.0 * T), 0.5 / K
+        if not lo <= bw < hi:
+            problems.append(
+                (("disturbance", "random_bandwidth_hz"), bw,
+                 f"a number >= 1 / (2 time.duration_s) = {lo:g} Hz and < the Nyquist frequency "
+                 f"0.5 / time.sample_time_s = {hi:g} Hz (disturbance.random_std_nm is on)")
+            )  # fmt: skip
+    return problems
+
+
+def _raw_getter(data: Any, bad_locs: list[tuple[str | int, ...]]):
+    """``get`` for :func:`_cross_problems` on raw (unvalidated) data: a value that did not
+    validate (any error at, above or below its path) is _BAD; an absent one is its default."""
+    paper = Scenario.model_construct()  # defaults without validation (no recursion)
+
+    def get(path: tuple[str | int, ...], whole: bool = True) -> Any:
+        # whole=False: only an error at or above the path makes it _BAD (a list whose items
+        # are checked one by one)
+        for loc in bad_locs:
+            above = len(loc) <= len(path) and tuple(path[: len(loc)]) == loc
+            below = len(loc) > len(path) and loc[: len(path)] == tuple(path)
+            if above or (whole and below):
+                return _BAD
+        node: Any = data
+        default: Any = paper
+        for part in path:
+            if default is not _BAD:
+                try:
+                    default = default[part] if isinstance(part, int) else getattr(default, part)
+                except (IndexError, AttributeError):
+                    default = _BAD
+            if node is _BAD:
+                continue
+            if isinstance(part, str) and isinstance(node, Mapping) and part in node:
+                node = node[part]
+            elif isinstance(part, int) and isinstance(node, (list, tuple)) and part < len(node):
+                node = node[part]
+            elif isinstance(part, str) and isinstance(node, BaseModel) and hasattr(node, part):
+                node = getattr(node, part)
+            elif isinstance(part, str) and isinstance(node, Mapping):
+                node = _BAD  # absent: use the default
+            else:
+                return _BAD
+        return default if node is _BAD else node
+
+    return get
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = d
+    return out
+
+
+def _changes(new: Scenario, old: Scenario) -> list[str]:
+    """``field = new (paper: old)`` for every field of ``new`` that differs from ``old``
+    (name, description excluded); a list field is compared whole."""
+    a = _flat({k: v for k, v in new.to_dict().items() if k not in ("name", "description")})
+    b = _flat({k: v for k, v in old.to_dict().items() if k not in ("name", "description")})
+    return [f"{k} = {_show(a[k], 60)} (was {_show(b.get(k), 60)})" for k in a if a[k] != b.get(k)]
+
+
+_CHANGES_PREFIX = "The paper's section-4 scenario with these changes: "
+
+
+def describe_changes(scenario: Scenario, base: Scenario | None = None) -> str:
+    """A description of ``scenario`` generated from how it differs from ``base`` (default: the
+    paper's scenario), e.g. ``"The paper's section-4 scenario with these changes:
+    time.sample_time_s = 0.002 (was 0.001)."``. Partial scenario files and
+    :meth:`Scenario.with_overrides` describe themselves with it."""
+    if base is None:
+        changes = _changes(scenario, Scenario())
+        if not changes:
+            return "The paper's section-4 scenario, unchanged."
+        return _CHANGES_PREFIX + "; ".join(changes) + "."
+    changes = _changes(scenario, base)
+    return f"{base.description.rstrip()} Changed: {'; '.join(changes) or 'nothing'}."
+

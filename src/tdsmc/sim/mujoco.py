@@ -1,0 +1,223 @@
+"""The MuJoCo plants: the FARA AT2's (:class:`tdsmc.robots.mujoco_plant.MujocoPlant`) and any
+robot's (its MuJoCo model, with the ``[uncertainty]`` plant written into it and checked against
+the compiled tree), each stepped from a Python loop around ``mj_step`` that calls the same
+compiled controller sample as the closed-form loop (:func:`tdsmc.sim.loop.control_sample_into_for`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..plant import true_plant
+from ..robots import rbd as _rbd
+from ..sensors import actuator_input_into, delayed_into, lag_step_means_into, measure_into
+from .inputs import LoopInputs, _alloc, _alloc_sensed, _random_stage_table
+from .loop import _state_status, control_sample_into_for
+
+
+class _MujocoSensing:
+    """The sensor and actuator models in the MuJoCo loops (Python loops around ``mj_step``),
+    from the same compiled helpers as the closed-form loop (:mod:`tdsmc.sensors`). MuJoCo holds
+    ``qfrc_applied`` over each engine step: the lag's joint torque is its exact mean over the
+    engine step (:func:`tdsmc.sensors.lag_step_means_into`), the random disturbance is taken at
+    the start of each engine step, as the sinusoidal one is."""
+
+    def __init__(self, li: LoopInputs):
+        n_steps, n = li.q_ref.shape
+        self.li, self.sn, self.rand = li, li.sensing, _random_stage_table(li)
+        self.extra = _alloc_sensed(li) if self.sn is not None else ()
+        self.on = self.sn is not None or self.rand is not None
+        self.q_seen, self.qd_seen, self.u, self.lag = (np.empty(n), np.empty(n), np.empty(n),
+                                                       np.zeros(n))  # fmt: skip
+        self.sub = np.empty((li.substeps, n))
+
+    def measure(self, k, q, qd):
+        """What the controller sees at sample ``k`` (the true state when the sensors are off)."""
+        sn = self.sn
+        if sn is None:
+            return q, qd
+        q_m, qd_m = self.extra[0], self.extra[1]
+        measure_into(k, q, qd, self.li.K, sn.q_step, sn.pos_noise, sn.vel_noise,
+                     sn.finite_difference, q_m, qd_m)  # fmt: skip
+        delayed_into(k, sn.meas_delay, q_m, self.q_seen)
+        delayed_into(k, sn.meas_delay, qd_m, self.qd_seen)
+        return self.q_seen, self.qd_seen
+
+    def joint_torque(self, k, tau_sent):
+        """Record the joint torque at ``t_k``; ``tau_sent`` the saturated torques so far."""
+        sn = self.sn
+        if sn is None:
+            self.u[:] = tau_sent[k]
+            return
+        actuator_input_into(k, sn.act_delay, tau_sent, self.u)
+        self.extra[2][k] = self.lag if sn.lag_T > 0.0 else self.u
+
+    def substep_torques(self, k):
+        """``(substeps, n)``: the joint torque minus the random disturbance at the start of each
+        engine step of sample ``k`` (after :meth:`joint_torque`); advances the lag."""
+        li, sn = self.li, self.sn
+        if sn is not None and sn.lag_T > 0.0:
+            lag_step_means_into(self.u, self.lag, sn.lag_T, li.K / li.substeps, li.substeps,
+                                self.sub)  # fmt: skip
+        else:
+            self.sub[:] = self.u
+        if self.rand is not None:
+            self.sub -= self.rand[k, :, 0]
+        return self.sub
+
+
+def _mujoco_loop(li: LoopInputs, advance):
+    """The sample loop of both MuJoCo plants: status check, measurement
+    (:class:`_MujocoSensing`), the compiled controller sample (:func:`control_sample_into_for`),
+    the outputs; ``advance(t, tau_applied, sub)`` integrates one sample period from ``t`` with
+    the held ``tau_applied`` (or, with sensor/actuator models on, ``sub``: one torque per engine
+    step) and returns the new ``(q, qd)``. Returns ``(status_code, n_valid, outputs)``."""
+    out_q, out_qd, out_tc, out_ta, out_int = _alloc(li)
+    ms = _MujocoSensing(li)
+    outs = (out_q, out_qd, out_tc, out_ta, out_int) + ms.extra
+    n_steps, n = li.q_ref.shape
+    state = li.state.copy()
+    q, qd = li.q0.copy(), li.qd0.copy()
+    tau_cmd, tau_app = np.empty(n), np.empty(n)
+    M0, h0 = np.zeros((n, n)), np.zeros(n)
+    io = np.zeros((li.n_int, n))
+    sample = control_sample_into_for(li.kernel, li.robot_kind)
+    for k in range(n_steps):
+        t = k * li.K
+        st = _state_status(q, qd, li.max_q, li.max_qd)
+        if st != 0:
+            return st, k, outs
+        q_c, qd_c = ms.measure(k, q, qd)
+        ok = sample(li.p, state, li.uses_model, li.scales, li.nominal_data, t, q_c, qd_c,
+                    li.q_ref[k], li.qd_ref[k], li.qdd_ref[k], li.tau_max, M0, h0, tau_cmd,
+                    tau_app, io)  # fmt: skip
+        if not ok:
+            return 3, k, outs
+        out_q[k], out_qd[k], out_tc[k], out_ta[k], out_int[:, k] = q, qd, tau_cmd, tau_app, io
+        if ms.on:
+            ms.joint_torque(k, out_ta)
+        if k == n_steps - 1:
+            break
+        q, qd = advance(t, tau_app, ms.substep_torques(k) if ms.on else None)
+    return 0, n_steps, outs
+
+
+def _run_mujoco(li: LoopInputs, robot_params):
+    """The FARA AT2's MuJoCo plant (:class:`tdsmc.robots.mujoco_plant.MujocoPlant`)."""
+    from ..robots.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant(robot_params, dt_engine=li.K / li.substeps)
+    plant.reset(li.q0, li.qd0)
+    h = li.K / li.substeps
+
+    def advance(t, tau_app, sub):
+        if sub is not None:  # one engine step at a time, each with its own torque
+            for j in range(li.substeps):
+                q, qd = plant.step(t + j * h, sub[j], 1, li.viscous, li.coulomb, li.d_joint,
+                                   li.d_amp, li.d_omega, li.d_phase)  # fmt: skip
+            return q, qd
+        q, qd = plant.step(t, tau_app, li.substeps, li.viscous, li.coulomb, li.d_joint, li.d_amp,
+                           li.d_omega, li.d_phase)  # fmt: skip
+        return q.copy(), qd.copy()
+
+    return _mujoco_loop(li, advance)
+
+
+def mujoco_robot_model(scenario, dt_engine: float):
+    """The MuJoCo model of the scenario's true plant: :func:`tdsmc.robots.loader.mujoco_model`
+    of its robot (RK4 at ``dt_engine``) with, when ``[uncertainty]`` changes the plant, the
+    inertial parameters of :func:`tdsmc.plant.true_plant` written into it: body ``i`` (moved by
+    joint ``i``) gets that model's mass, centre of mass and rotational inertia (principal axes),
+    the bodies welded to it none (they are merged into it, as Pinocchio merges fixed links),
+    and the armature. A forward-dynamics check on random states makes sure the two agree (to
+    1e-8), so that a robot whose MuJoCo body frames are not its joint frames is refused rather
+    than simulated wrong. MuJoCo's auto-reset is disabled (a blown-up run is reported as such,
+    :mod:`tdsmc.robots.mujoco_plant`).
+    """
+    import mujoco
+
+    from ..robots.loader import mujoco_model
+    from ..robots.mujoco_plant import disable_autoreset
+
+    robot = scenario.robot_info()
+    unc = scenario.uncertainty
+    m = disable_autoreset(mujoco_model(robot, timestep=dt_engine, integrator="RK4"))
+    if unc.plant_is_nominal:
+        return m
+    tp = true_plant(robot, unc)
+    bodies = [int(m.jnt_bodyid[j]) for j in range(m.njnt)]
+    eye = np.eye(3)
+    for i, b in enumerate(bodies):
+        for other in range(1, m.nbody):
+            if other != b and int(m.body_weldid[other]) == b:
+                m.body_mass[other] = 0.0
+                m.body_inertia[other] = 0.0
+        mass = float(tp.mass[i])
+        c = tp.lever[i] / mass
+        i_c = tp.inertia[i] - mass * ((c @ c) * eye - np.outer(c, c))
+        w, V = np.linalg.eigh(0.5 * (i_c + i_c.T))
+        if np.linalg.det(V) < 0:
+            V[:, 0] = -V[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(V).reshape(-1))
+        m.body_mass[b] = mass
+        m.body_ipos[b] = c
+        m.body_iquat[b] = quat
+        m.body_inertia[b] = w
+        if hasattr(m, "body_sameframe"):  # MuJoCo skips ipos/iquat when marked "same frame"
+            m.body_sameframe[b] = 0
+    m.dof_armature[:] = tp.armature
+    _check_mujoco_against_tree(m, tp, robot.source)
+    return m
+
+
+def _check_mujoco_against_tree(m, tree, source) -> None:
+    import mujoco
+
+    d = mujoco.MjData(m)
+    rb, work = tree.arrays(), _rbd.make_work(tree)
+    rng = np.random.default_rng(0)
+    n = tree.n_dof
+    out = np.empty(n)
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_forward(m, d)
+        _rbd.aba_into(rb, q, qd, tau, out, work)
+        err = np.abs(out - d.qacc).max() / max(1.0, np.abs(out).max())
+        if not err < 1e-8:
+            raise ValueError(
+                f"plant = 'mujoco': the [uncertainty] plant changes of {source!r} cannot be "
+                f"written into its MuJoCo model (forward dynamics differ by {err:.3g} relative); "
+                "use the closed-form plant"
+            )
+
+
+def _run_mujoco_tree(li: LoopInputs, scenario):
+    """The MuJoCo plant of any robot: as :meth:`MujocoPlant.step` does for the FARA AT2, before
+    each engine step ``qfrc_applied = tau_applied - tau_d(t) - tau_F(qd)``."""
+    import mujoco
+
+    from ..forces import disturbance, friction
+    from ..robots.mujoco_plant import quiet_data
+
+    m = mujoco_robot_model(scenario, li.K / li.substeps)
+    d = quiet_data(m)
+    d.qpos[:] = li.q0
+    d.qvel[:] = li.qd0
+    mujoco.mj_forward(m, d)
+    n = li.q0.shape[0]
+    h = li.K / li.substeps
+    qfrc = d.qfrc_applied
+    dj = li.d_joint.astype(np.int64)
+
+    def advance(t, tau_app, sub):
+        for j in range(li.substeps):
+            tau_F = friction(d.qvel, li.viscous, li.coulomb)
+            tau_d = disturbance(t + j * h, n, dj, li.d_amp, li.d_omega, li.d_phase)
+            np.subtract(tau_app if sub is None else sub[j], tau_d, out=qfrc)
+            np.subtract(qfrc, tau_F, out=qfrc)  # in place: qfrc is MuJoCo's own array
+            mujoco.mj_step(m, d)
+        return d.qpos.copy(), d.qvel.copy()
+
+    return _mujoco_loop(li, advance)
+
