@@ -63,6 +63,8 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_crosscheck.py",
         "tests/test_jit_equivalence.py",  # the 3-DOF tuple kernels vs the public functions
     ],
+    # friction and disturbance of eq. (25), moved out of plant.py (both plants use them)
+    "src/tdsmc/forces.py": ["tests/test_sim.py", "tests/test_crosscheck.py", "tests/test_scenario.py"],
     "src/tdsmc/controllers/common.py": _CTRL_TESTS,
     "src/tdsmc/controllers/base.py": _CTRL_TESTS,
     "src/tdsmc/controllers/ctc.py": _CTRL_TESTS,
