@@ -1,32 +1,7 @@
-"""Tuning a controller's gains with Optuna (``tdsmc tune``) and the fair equal-budget comparison.
-
-
-What is tuned: the controller's declared search space (:mod:`tdsmc.controllers.search`; every
-point meets the paper's conditions). The proposed law's ``J_bar`` is not tuned: it is the one
-:func:`tdsmc.sim.controller_for` gives (Table 1 on the paper's robot, :mod:`tdsmc.gains`
-elsewhere). On a robot other than the paper's, torque-unit gains are the space's values scaled
-per joint by :func:`tdsmc.gains.gain_scale`, as the robot's default gains are.
-
-The objective (docs/tuning.md), over a fixed list of conditions ``c = 1..C`` (scenarios)::
-
-    J = (1/C) sum_c [ RMSE_c + w_u U_c + w_x X_c ]
-    RMSE_c = mean_i RMSE_i                         (rad; the scenario's RMSE window)
-    U_c    = mean_i RMS(tau_applied_i) / tau_max_i (control effort, over the same window)
-    X_c    = mean_i chattering_i / tau_max_i       (RMS of tau_applied above the cutoff, 50 Hz)
-
-with ``w_u = 1e-6 rad`` and ``w_x = 1e-5 rad`` by default (:class:`Objective`). A trial in which
-any condition's run does not complete (status other than ``ok``) is a FAILED trial, not a
-large number. Each trial's conditions run together through :func:`tdsmc.simulate_many` (all
-cores); trials run one after another.
-
-Storage and resumption: ``DIR/optuna.db`` (SQLite, ``load_if_exists``). Trial ``k`` (``k`` =
-0, 1, ... counts the trials of the budget) is sampled by a fresh ``TPESampler`` seeded from
-``(seed, k)``, and TPE reads only the completed trials, so the k-th trial's parameters depend
-only on the seed and the trials before it. A tuning killed at any moment loses at most the trial
-in flight (left ``RUNNING`` in the store): the rerun marks it FAILED (``interrupted``, not part
-of the budget), samples its index again, and ends with exactly ``trials`` finished trials of
-the budget, the same trials and the same best as an uninterrupted run.
-"""
+"""What a tuning optimises: the objective (:class:`Objective`, the formula in
+:mod:`tdsmc.tune` and docs/tuning.md), the conditions it is evaluated on, the controller
+parameters of a point of the search space (:func:`params_builder`), one evaluation
+(:func:`evaluate`) and the study file's ``[tune]`` table."""
 
 from __future__ import annotations
 
