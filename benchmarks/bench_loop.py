@@ -95,11 +95,12 @@ def main() -> None:
     # (as every run of a scenario but the first does). The first run computes them:
     import time
 
-    from tdsmc import reference, sim
+    from tdsmc import sim
+    from tdsmc.reference import paths
 
     firsts = []
     for _ in range(3):
-        reference._cached.cache_clear()
+        paths._cached.cache_clear()  # the FARA AT2's closed-form reference, tdsmc.reference.paths
         sim._cached_disturbance_table.cache_clear()
         t0 = time.perf_counter()
         simulate(sc, "proposed")
