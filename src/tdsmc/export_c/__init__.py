@@ -1,0 +1,229 @@
+"""The controllers as dependency-free C99: :func:`export_c` (``tdsmc export-c``).
+
+From a scenario (robot, controller, gains, J_bar, torque limits, sample time) it writes one
+``<prefix>.h`` and one ``<prefix>.c``: C99 with libm only, no heap, no global mutable state, no
+I/O, every parameter baked in as ``static const`` data; ``<prefix>_init`` and ``<prefix>_step``
+(the applied torque of eq. 33, as ``make_step`` returns it by default, and a status code). The
+C is generated from the Jinja2 templates of ``tdsmc/export_c/templates`` and reproduces the
+compiled kernel's arithmetic operation for operation (``tests/test_export_c.py`` runs it
+closed-loop in place of the compiled step: equal to 1e-12, in practice to the bit).
+
+With ``plant=True`` (the FARA AT2 on its closed form only) it also writes ``<plant_prefix>.h``
+and ``.c``: the closed-form plant of eq. (25) with the scenario's friction, disturbance and RK4
+substeps, and the reference path mapped to joint space, for a C closed loop (``examples/c``).
+See docs/deployment.md.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from .inputs import ExportInputs, export_inputs
+
+__all__ = ["ExportInputs", "ExportedFiles", "export_c", "export_inputs", "render"]
+
+_PREFIX_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,62}$")
+
+
+@dataclass(frozen=True)
+class ExportedFiles:
+    """What :func:`export_c` wrote."""
+
+    header: Path
+    source: Path
+    plant_header: Path | None
+    plant_source: Path | None
+    inputs: ExportInputs
+
+    @property
+    def files(self) -> list[Path]:
+        return [p for p in (self.header, self.source, self.plant_header, self.plant_source) if p]
+
+
+def c_literal(x) -> str:
+    """A double as a C literal that parses back to the same bits (``INFINITY`` for inf)."""
+    v = float(x)
+    if v != v:
+        raise ValueError("NaN cannot be exported")
+    if v in (float("inf"), float("-inf")):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    text = repr(v)
+    if "e" not in text and "." not in text and "n" not in text:
+        text += ".0"
+    return text
+
+
+def _env():
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("tdsmc.export_c", "templates"),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=False,
+    )
+    env.filters["c"] = c_literal
+    return env
+
+
+def _version() -> str:
+    from ..io import versions
+
+    return versions()["tdsmc"]
+
+
+def _comment_safe(text: str) -> str:
+    return text.replace("*/", "* /").replace("/*", "/ *")
+
+
+def _proposed_context(inp: ExportInputs) -> dict:
+    from ..controllers import proposed as P
+
+    n = inp.n_dof
+    p = inp.packed
+    o = P.N_VEC * n
+    vec_names = [
+        (P.V_JBAR, "J_BAR", "J_bar, TDE gain diag, eq. (26)"),
+        (P.V_ZETA, "ZETA", "zeta_bar, auxiliary linear gain, eq. (31)"),
+        (P.V_XI, "XI", "xi_bar, auxiliary sign gain, eq. (31)"),
+        (P.V_M3, "M3", "m3, eq. (31)"),
+        (P.V_M4, "M4", "m4, eq. (31)"),
+        (P.V_M5, "M5", "m5, eq. (47)"),
+        (P.V_M6, "M6", "m6, eq. (47)"),
+        (P.V_M7, "M7", "m7, eq. (52)"),
+        (P.V_M8, "M8", "m8, eq. (52)"),
+        (P.V_DW, "DW_BAR", "dW_bar, TDE error bound, eq. (52)"),
+        (P.V_TAUMAX, "TAU_MAX", "tau_max, N·m, eq. (33)"),
+        (P.V_EPS5, "EPS5", "eps5, the surface's near-zero branch, eq. (47)"),
+        (P.V_EPS6, "EPS6", "eps6, the surface's near-zero branch, eq. (47)"),
+    ]
+    vectors = [(name, [c_literal(v) for v in p[idx * n:(idx + 1) * n]], comment)
+               for idx, name, comment in vec_names]  # fmt: skip
+    scal_names = [
+        (P.S_L3, "L3", "l3, eq. (31)"), (P.S_L4, "L4", "l4, eq. (31)"),
+        (P.S_A1, "A1", "a1, eq. (31)"), (P.S_R1, "R1", "r1, eq. (31)"),
+        (P.S_H1, "H1", "h1, eq. (31)"), (P.S_L5, "L5", "l5, eq. (47)"),
+        (P.S_L6, "L6", "l6, eq. (47)"), (P.S_A2, "A2", "a2, eq. (47)"),
+        (P.S_R2, "R2", "r2, eq. (47)"), (P.S_H2, "H2", "h2, eq. (47)"),
+        (P.S_CHI, "CHI", "chi, eq. (47)"), (P.S_L7, "L7", "l7, eq. (52)"),
+        (P.S_L8, "L8", "l8, eq. (52)"), (P.S_A3, "A3", "a3, eq. (52)"),
+        (P.S_R3, "R3", "r3, eq. (52)"), (P.S_H3, "H3", "h3, eq. (52)"),
+        (P.S_K, "K", "the sampling period = the TDE delay, s"),
+    ]  # fmt: skip
+    scalars = [(name, c_literal(p[o + idx]), comment) for idx, name, comment in scal_names]
+    return {
+        "vectors": vectors,
+        "scalars": scalars,
+        "tde_applied": bool(p[o + P.S_TDE_APPLIED] > 0.5),
+        "psi_exact": bool(p[o + P.S_PSI_EXACT] > 0.5),
+        "state_fields": [
+            ("q_prev", "q at the previous sample, rad"),
+            ("q_prev2", "q two samples back, rad"),
+            ("tau_sat", "the previous applied (saturated) torque, N·m"),
+            ("tau_cmd", "the previous commanded torque, N·m"),
+            ("gamma", "the auxiliary state gamma of eq. (31)"),
+            ("dtau", "the previous Delta_tau = tau_sat - tau_cmd, eq. (32)"),
+            ("k", "the number of samples taken"),
+        ],
+    }
+
+
+_LAWS = {"proposed": ("proposed.c.j2", _proposed_context)}
+
+
+def render(inp: ExportInputs, prefix: str = "tdsmc_ctrl") -> dict[str, str]:
+    """The generated files' text, ``{file name: text}`` (nothing written)."""
+    from ..params import dump_params
+
+    if not (isinstance(prefix, str) and _PREFIX_RE.match(prefix)):
+        raise ValueError(f"prefix: got {prefix!r}; expected a C identifier (letters, digits, _; "
+                         "not starting with a digit; at most 63 characters)")  # fmt: skip
+    ctrl = inp.controller
+    template, context = _LAWS[ctrl.name]
+    base = {
+        "prefix": prefix,
+        "PREFIX": prefix.upper(),
+        "guard": f"{prefix.upper()}_H",
+        "n": inp.n_dof,
+        "K": inp.sample_time,
+        "tau_max": [c_literal(v) for v in inp.tau_max],
+        "state_size": inp.state_size,
+        "version": _version(),
+        "controller": ctrl.name,
+        "params_class": type(ctrl).__name__,
+        "robot": inp.robot,
+        "scenario_name": _comment_safe(str(inp.scenario.name)),
+        "scenario_sha256": inp.scenario_sha256,
+        "params_toml": [_comment_safe(ln) for ln in dump_params(ctrl).splitlines()],
+    }
+    base.update(context(inp))
+    env = _env()
+    out = {}
+    for fname, tpl, what in ((f"{prefix}.h", "controller.h.j2", "the controller's interface"),
+                             (f"{prefix}.c", template, "the controller")):  # fmt: skip
+        out[fname] = env.get_template(tpl).render(filename=fname, what=what, **base)
+    return out
+
+
+def export_c(scenario="paper", controller=None, *, out, robot=None, params=None,
+             prefix: str = "tdsmc_ctrl", plant: bool = False,
+             plant_prefix: str = "tdsmc_plant") -> ExportedFiles:  # fmt: skip
+    """Write the controller of a scenario as C99: ``out/<prefix>.h`` and ``out/<prefix>.c``.
+
+    ``scenario`` (a name, a TOML path or a :class:`tdsmc.Scenario`) or ``robot`` (a bundled name
+    or a URDF/MJCF path: its default task), ``controller`` (a name with the robot's default gains,
+    or a parameter object) or ``params`` (a parameter TOML file): as :func:`tdsmc.simulate` and
+    ``tdsmc simulate`` take them. Exportable: the proposed law, for any arm. ``plant=True``
+    (FARA AT2 closed form only) also writes the C plant and reference (``<plant_prefix>.h/.c``).
+
+    ``out`` is a folder (created if missing); only the named files in it are written, each
+    atomically (an existing file of the same name is replaced). Raises
+    :class:`tdsmc.ScenarioError` with every problem before writing anything.
+    """
+    from ..io import atomic_write_text
+    from ..scenario import ScenarioError
+
+    problems = []
+    for name, value in (("prefix", prefix), ("plant_prefix", plant_prefix)):
+        if not (isinstance(value, str) and _PREFIX_RE.match(value)):
+            problems.append(f"{name}: got {value!r}; expected a C identifier (letters, digits "
+                            "and _, not starting with a digit, at most 63 characters)")  # fmt: skip
+    if plant and prefix == plant_prefix:
+        problems.append(f"plant_prefix: got {plant_prefix!r}, the same as prefix; expected "
+                        "another name")  # fmt: skip
+    out_path = Path(out)
+    if out_path.exists() and not out_path.is_dir():
+        problems.append(f"out: {out} exists and is not a folder; expected a folder (created "
+                        "if missing)")  # fmt: skip
+    try:
+        inp = export_inputs(scenario, controller, robot=robot, params=params)
+    except ScenarioError as e:
+        problems.extend(e.problems)
+        inp = None
+    if inp is not None and plant and inp.plant is None:
+        problems.append(f"plant: the C plant is the FARA AT2's closed form, but "
+                        f"{inp.no_plant_reason} (or no plant)")  # fmt: skip
+    if problems:
+        raise ScenarioError(problems)
+    files = render(inp, prefix)
+    if plant:
+        from .plant import render_plant
+
+        files.update(render_plant(inp, plant_prefix))
+    out_path.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for fname, text in files.items():
+        written[fname] = atomic_write_text(out_path / fname, text)
+    return ExportedFiles(
+        header=written[f"{prefix}.h"],
+        source=written[f"{prefix}.c"],
+        plant_header=written.get(f"{plant_prefix}.h"),
+        plant_source=written.get(f"{plant_prefix}.c"),
+        inputs=inp,
+    )
+
+
