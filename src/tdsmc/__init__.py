@@ -28,6 +28,14 @@ from .robots.loader import load_robot
 from .scenario import Scenario, ScenarioError, load_scenario, preflight
 from .sim import simulate, simulate_many
 
+
+def export_c(*args, **kwargs):
+    """The scenario's controller as dependency-free C99: :func:`tdsmc.cexport.export_c`."""
+    from .cexport import export_c as _export_c
+
+    return _export_c(*args, **kwargs)
+
+
 __all__ = [
     "CTCParams",
     "GNTSMCParams",
@@ -39,6 +47,7 @@ __all__ = [
     "ScenarioError",
     "load_params",
     "load_robot",
+    "export_c",
     "load_scenario",
     "preflight",
     "simulate",

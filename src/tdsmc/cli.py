@@ -461,6 +461,59 @@ def export(
     typer.echo(f"wrote {path}")
 
 
+@app.command("export-c", short_help="Write a controller as dependency-free C99 (.h + .c).")
+@_guard
+def export_c(
+    controller: str = typer.Option(
+        None, "--controller", "-c", metavar="NAME",
+        help="proposed (default; the C export covers the proposed law).", show_default=False,
+    ),
+    scenario: str = typer.Option(
+        "paper", "--scenario", "-s", metavar="NAME|FILE",
+        help="'paper' (or another bundled name) or a path to a TOML file.",
+    ),
+    params: str = typer.Option(
+        None, "--params", metavar="FILE",
+        help="The controller's parameters from a TOML file (as 'tdsmc simulate --params'). "
+        "Default: the robot's default gains.",
+    ),
+    robot: str = typer.Option(
+        None, "--robot", "-r", metavar="NAME|FILE",
+        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2) or a .urdf / .xml "
+        "(MJCF) file, on its default task.",
+    ),
+    out: str = _out_option(..., "Output folder (created if missing); only the generated files "
+                           "in it are written, each replaced atomically."),  # fmt: skip
+    prefix: str = typer.Option(
+        "tdsmc_ctrl", "--prefix", metavar="NAME",
+        help="C name prefix and file name: NAME.h, NAME.c, NAME_step, NAME_state.",
+    ),
+    plant: bool = typer.Option(
+        False, "--plant/--no-plant",
+        help="Also write the FARA AT2 closed-form plant and reference path as C (PLANT.h, "
+        "PLANT.c) for a C closed loop (examples/c).",
+    ),
+    plant_prefix: str = typer.Option(
+        "tdsmc_plant", "--plant-prefix", metavar="PLANT", help="The plant's prefix."
+    ),
+) -> None:
+    """Write the scenario's controller (robot, gains, J_bar, torque limits, sample time) as C99:
+    OUT/PREFIX.h and OUT/PREFIX.c, libm only, no heap, no global state, no I/O, every
+    parameter baked in. See docs/deployment.md."""
+    from .cexport import export_c as _export_c
+
+    for name, value in (("--controller", controller), ("--params", params), ("--robot", robot)):
+        if value is not None and not isinstance(value, str):  # called as a function
+            _bad_input([f"{name}: got {value!r}; expected text"])
+    res = _export_c(scenario, controller, out=out, robot=robot, params=params, prefix=prefix,
+                    plant=plant, plant_prefix=plant_prefix)  # fmt: skip
+    inp = res.inputs
+    typer.echo(f"{inp.controller.name} for {inp.n_dof} joint(s) ({inp.robot}, K = "
+               f"{inp.sample_time:g} s), scenario {inp.scenario.name} "
+               f"(sha256 {inp.scenario_sha256[:12]})")  # fmt: skip
+    typer.echo("wrote " + ", ".join(str(p) for p in res.files))
+
+
 @app.command(short_help="Validate a scenario file without running anything.")
 @_guard
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:

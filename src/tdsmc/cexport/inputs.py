@@ -1,5 +1,5 @@
 """Scenario -> what a C export needs: the ONE place that resolves a scenario, a robot and a
-controller for :mod:`tdsmc.export_c`.
+controller for :mod:`tdsmc.cexport`.
 
 Everything else in the package reads the :class:`ExportInputs` returned here, so when the
 scenario/sim internals move (the ``resolve`` stage), only :func:`export_inputs` changes. It uses
@@ -54,7 +54,7 @@ class ExportInputs:
 
 @dataclass(frozen=True)
 class PlantInputs:
-    """What the exported FARA AT2 plant and reference need (:mod:`tdsmc.export_c.plant`)."""
+    """What the exported FARA AT2 plant and reference need (:mod:`tdsmc.cexport.plant`)."""
 
     rp: tuple[float, ...]  # the closed form's parameters, tdsmc.robots.fara_at2.PARAM_NAMES order
     elbow: float

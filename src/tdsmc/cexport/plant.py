@@ -5,7 +5,7 @@ from __future__ import annotations
 
 def render_plant(inp, prefix: str = "tdsmc_plant") -> dict[str, str]:
     """``{file name: text}`` of ``<prefix>.h`` and ``<prefix>.c`` for ``inp``
-    (:class:`~tdsmc.export_c.inputs.ExportInputs` with a ``plant``)."""
+    (:class:`~tdsmc.cexport.inputs.ExportInputs` with a ``plant``)."""
     from ..robots.fara_at2 import PARAM_NAMES
     from . import _comment_safe, _env, _version, c_literal
 

@@ -4,7 +4,7 @@ From a scenario (robot, controller, gains, J_bar, torque limits, sample time) it
 ``<prefix>.h`` and one ``<prefix>.c``: C99 with libm only, no heap, no global mutable state, no
 I/O, every parameter baked in as ``static const`` data; ``<prefix>_init`` and ``<prefix>_step``
 (the applied torque of eq. 33, as ``make_step`` returns it by default, and a status code). The
-C is generated from the Jinja2 templates of ``tdsmc/export_c/templates`` and reproduces the
+C is generated from the Jinja2 templates of ``tdsmc/cexport/templates`` and reproduces the
 compiled kernel's arithmetic operation for operation (``tests/test_export_c.py`` runs it
 closed-loop in place of the compiled step: equal to 1e-12, in practice to the bit).
 
@@ -59,7 +59,7 @@ def _env():
     import jinja2
 
     env = jinja2.Environment(
-        loader=jinja2.PackageLoader("tdsmc.export_c", "templates"),
+        loader=jinja2.PackageLoader("tdsmc.cexport", "templates"),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
