@@ -517,3 +517,42 @@ def test_cli_export_c_bad_input_all_at_once(tmp_path):
 
 def test_strict_flags_are_the_issues():
     assert STRICT_FLAGS == ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+
+# ------------------------------------------------------------------------------- rt-bench
+
+
+@needs_cc
+def test_rt_bench_writes_table_figure_and_samples(tmp_path):
+    from typer.testing import CliRunner
+
+    from tdsmc.cli import app
+    from tdsmc.io import loads_strict, verify_run_dir
+
+    out = tmp_path / "rt"
+    r = CliRunner().invoke(app, ["rt-bench", "--seconds", "0.2", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    rep = loads_strict((out / "rt_bench.json").read_text())
+    assert set(rep["results"]) == {"python", "ctypes", "native"}
+    for res in rep["results"].values():
+        assert res["periods"] == 200
+        s = res["step_us"]
+        assert 0 < s["p50"] <= s["p99"] <= s["p99.9"] <= s["max"]
+        assert 0 <= res["deadline_misses"] <= 200
+    assert rep["machine"]["logical_cpus"] >= 1 and len(rep["machine"]["load_average_1_5_15"]) == 3
+    assert "| native C loop |" in (out / "rt_bench.md").read_text()
+    assert (out / "rt_bench.png").stat().st_size > 10_000
+    verify_run_dir(out)
+
+
+def test_rt_bench_bad_input(tmp_path):
+    from typer.testing import CliRunner
+
+    from tdsmc.cli import app
+
+    r = CliRunner().invoke(app, ["rt-bench", "--seconds", "-1", "--rate", "1e9", "--modes",
+                                 "python,fortran", "--out", str(tmp_path / "rt")])  # fmt: skip
+    assert r.exit_code == 2
+    for text in ("--seconds: got -1", "--rate: got", "--modes: got"):
+        assert text in r.output, r.output
+    assert not (tmp_path / "rt").exists()

@@ -514,6 +514,98 @@ def export_c(
     typer.echo("wrote " + ", ".join(str(p) for p in res.files))
 
 
+@app.command("rt-bench", short_help="A controller step at a fixed rate on the wall clock: "
+             "Python, C via ctypes, native C.")
+@_guard
+def rt_bench(
+    controller: str = typer.Option(
+        None, "--controller", "-c", metavar="NAME", help="proposed (default).",
+        show_default=False,
+    ),
+    scenario: str = typer.Option(
+        "paper", "--scenario", "-s", metavar="NAME|FILE",
+        help="'paper' or a TOML file on the FARA AT2 (the simulated plant is its closed form).",
+    ),
+    params: str = typer.Option(
+        None, "--params", metavar="FILE", help="The controller's parameters from a TOML file."
+    ),
+    seconds: float = typer.Option(
+        10.0, "--seconds", metavar="S", help="Wall-clock seconds per loop (0 < S <= 3600)."
+    ),
+    rate: float = typer.Option(1000.0, "--rate", metavar="HZ", help="Loop rate (1 to 20000 Hz)."),
+    modes: str = typer.Option(
+        "python,ctypes,native", "--modes", metavar="LIST",
+        help="Comma-separated loops to run: python, ctypes, native.",
+    ),
+    out: str = _out_option(..., "Output folder: rt_bench.json, rt_bench.md, rt_bench.png, "
+                           "samples.npz, manifest.json."),  # fmt: skip
+) -> None:
+    """Run the controller step at a fixed rate against the simulated FARA AT2 on the wall clock,
+    three ways (tdsmc's make_step from Python, the exported C step through ctypes, the native
+    C loop with clock_nanosleep on absolute deadlines); report step-time percentiles, wake-up
+    latency and deadline misses as a table and a histogram figure. Needs a C compiler (cc, or
+    `pip install ziglang`)."""
+    import numpy as np
+
+    from .cexport.build import CompileError, find_compiler
+    from .cexport.rtbench import MODES, figure, table
+    from .cexport.rtbench import rt_bench as _rt_bench
+    from .io import (
+        RunDir,
+        atomic_write_bytes,
+        atomic_write_json,
+        atomic_write_text,
+        output_dir_problems,
+    )
+    from .report import save_figure
+
+    problems = []
+    chosen = [m.strip() for m in str(modes).split(",") if m.strip()]
+    bad = [m for m in chosen if m not in MODES]
+    if bad or not chosen:
+        problems.append(f"--modes: got {modes!r}; expected a comma-separated list of "
+                        f"{', '.join(MODES)}")  # fmt: skip
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= 3600):
+        problems.append(f"--seconds: got {seconds!r}; expected a number > 0 and <= 3600")
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and 1 <= rate <= 20000):
+        problems.append(f"--rate: got {rate!r}; expected a number from 1 to 20000 (Hz)")
+    if find_compiler() is None:
+        problems.append("no C compiler: install cc/gcc/clang, or `pip install ziglang`")
+    problems += output_dir_problems(out, "--out")
+    if problems:
+        _bad_input(problems)
+    typer.echo(f"rt-bench: {', '.join(chosen)}, {seconds:g} s each at {rate:g} Hz ...", err=True)
+    try:
+        rep = _rt_bench(scenario, controller, params=params if isinstance(params, str) else None,
+                        seconds=float(seconds), rate=float(rate), modes=tuple(chosen))  # fmt: skip
+    except CompileError as e:
+        typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(code=EXIT_RUN_FAILED) from None
+    except RuntimeError as e:
+        typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(code=EXIT_RUN_FAILED) from None
+    md = table(rep)
+    m = rep["machine"]
+    head = (f"{rep['controller']}, {rep['n_dof']} joints, {rep['rate_hz']:g} Hz, "
+            f"{rep['seconds']:g} s per loop, times in us; {m['cpu']}, {m['logical_cpus']} "
+            f"logical CPUs, load average {m['load_average_1_5_15']}")  # fmt: skip
+    with RunDir(out, command="rt-bench") as rd:
+        summary = {k: v for k, v in rep.items() if k != "samples"}
+        atomic_write_json(rd.path / "rt_bench.json", summary)
+        atomic_write_text(rd.path / "rt_bench.md", head + "\n\n" + md + "\n")
+        import io as _io
+
+        buf = _io.BytesIO()
+        np.savez(buf, **{f"{k}_{w}_ns": a for k, (s, wk) in rep["samples"].items()
+                         for w, a in (("step", s), ("wake", wk))})  # fmt: skip
+        atomic_write_bytes(rd.path / "samples.npz", buf.getvalue())
+        save_figure(figure(rep), rd.path / "rt_bench.png")
+        files = sorted(p.name for p in rd.path.iterdir()) + ["manifest.json"]
+    typer.echo(head)
+    typer.echo(md)
+    _say_written(Path(out), files)
+
+
 @app.command(short_help="Validate a scenario file without running anything.")
 @_guard
 def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:

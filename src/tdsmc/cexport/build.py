@@ -103,6 +103,18 @@ class CStep:
         return self._step(state.ctypes.data, t, q.ctypes.data, qd.ctypes.data, q_ref.ctypes.data,
                           qd_ref.ctypes.data, qdd_ref.ctypes.data, tau.ctypes.data)  # fmt: skip
 
+    def bind(self, state, q, qd, q_ref, qd_ref, qdd_ref, tau):
+        """``call(t) -> status`` on these arrays (their addresses taken once: the cheapest call
+        through ctypes; the arrays must stay alive and in place)."""
+        f = self._step
+        ptrs = [a.ctypes.data for a in (state, q, qd, q_ref, qd_ref, qdd_ref, tau)]
+        s, a, b, c, d, e, o = ptrs
+
+        def call(t):
+            return f(s, t, a, b, c, d, e, o)
+
+        return call
+
     def step(self, state, t, q, qd, q_ref, qd_ref, qdd_ref):
         arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (q, qd, q_ref, qd_ref, qdd_ref)]
         for a in arrs:
