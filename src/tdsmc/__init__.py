@@ -14,6 +14,7 @@ Quick use::
 
 from . import _jit  # noqa: F401  (configures numba's cache before any kernel compiles)
 from ._version import __version__  # noqa: F401  (tdsmc.__version__)
+from .cexport import export_c
 from .controllers import (
     CTCParams,
     GNTSMCParams,
@@ -38,6 +39,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "load_params",
+    "export_c",
     "load_robot",
     "load_scenario",
     "preflight",
