@@ -36,8 +36,8 @@ some_float = st.one_of(good_float, good_float, good_float, any_float)
 
 
 def params_for(name: str, n: int):
-    if name == "proposed":
-        return ProposedParams(J_bar=tuple(np.linspace(0.2, 0.4, n)))
+    if issubclass(REGISTRY[name], ProposedParams):  # proposed and the laws of docs/adaptive.md
+        return REGISTRY[name](J_bar=tuple(np.linspace(0.2, 0.4, n)))
     return REGISTRY[name]()
 
 

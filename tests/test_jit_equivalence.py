@@ -25,6 +25,7 @@ import pytest
 
 from tdsmc import plant, sim
 from tdsmc.controllers import REGISTRY, resolve
+from tdsmc.resolve import controller_for
 from tdsmc.robots import fara_at2 as fa
 from tdsmc.scenario import Scenario
 from tdsmc.sim import simulate, simulate_many
@@ -283,7 +284,7 @@ def test_compiled_loop_equals_a_python_loop_over_the_public_pieces(name):
     disturbance) against a plain loop of ``control_sample`` and ``plant.rk4_substeps``."""
     sc = short(0.05, **{"time.substeps": 3})
     r = simulate(sc, name)
-    ctrl = resolve(name)
+    ctrl = controller_for(sc, name)  # the run's controller (an adaptive law's box filled in)
     li = sim.prepare(sc, ctrl)
     state, q, qd = li.state.copy(), li.q0.copy(), li.qd0.copy()
     io = np.zeros((li.n_int, 3))

@@ -199,6 +199,10 @@ def test_huge_input_raises_instead_of_nan(name):
     state = ctrl.init(3)
     before = state.copy()
     q, qd, ref = _step_args()
+    if "rho" in ctrl.internals:  # ppc: the funnel's transformation bounds e: a finite torque
+        tau, new_state = step(state, 0.0, np.array([1e307, 0.0, 0.0]), qd, ref, **_kw(ctrl))
+        assert np.isfinite(tau).all() and np.isfinite(new_state).all()
+        return
     with pytest.raises(ControllerError) as info:
         step(state, 0.0, np.array([1e307, 0.0, 0.0]), qd, ref, **_kw(ctrl))
     assert isinstance(info.value, StepOutputError) and isinstance(info.value, ValueError)
@@ -323,7 +327,7 @@ def test_baselines_saturate_too(name):
 
 #: one positive gain per controller class (a per-joint one: a number or one per joint)
 GAIN = {"proposed": "m7", "ntsmc": "kappa1", "nftsmc": "kappa2", "gntsmc": "L", "ctc": "Kp",
-        "pdg": "Kd"}
+        "pdg": "Kd", "adaptive_tde": "m7", "adaptive_s": "m7", "adaptive_gain": "m7", "ppc": "m7"}
 
 
 @pytest.mark.parametrize("name", list(REGISTRY))
@@ -548,7 +552,9 @@ def test_kernels_are_generic_in_n_dof(name, n):
         singles.append(ci.make_step(1, sample_time=1e-3, tau_max=tau_max[i]))
     rng = np.random.default_rng(n)
     st_full = ctrl.init(n)
-    st_one = [type(ctrl)().init(1) for _ in range(n)]
+    st_one = [singles_ctrl.init(1) for singles_ctrl in
+              (type(ctrl)(**{**ctrl.model_dump(), **{k: (v[i],) for k, v in upd.items()}})
+               for i in range(n))]  # fmt: skip
     st_step = ctrl.init(n)
     M0d, h0 = np.linspace(0.5, 1.5, n), np.linspace(-2.0, 2.0, n)
     for k in range(6):

@@ -66,7 +66,8 @@ def _paper_conditions(name: str, p) -> list[str]:
     models' validators: the list of those ``p`` breaks."""
     bad = []
     pos = lambda v: all(x > 0 for x in (v if isinstance(v, tuple) else (v,)))  # noqa: E731
-    if name == "proposed":  # Theorem 1, eqs. (31), (47), (52)
+    if isinstance(p, tdsmc.ProposedParams):  # Theorem 1, eqs. (31), (47), (52); also the
+        # extended laws of docs/adaptive.md (the proposed law's conditions plus their own)
         for k in ("zeta_bar", "xi_bar", "m3", "m4", "m5", "m6", "m7", "m8", "dW_bar", "r1",
                   "r2", "r3", "chi"):  # fmt: skip
             if not pos(getattr(p, k)):

@@ -157,7 +157,8 @@ def simulate(
         "--controller",
         "-c",
         metavar="NAME",
-        help="proposed (default), ntsmc, nftsmc, gntsmc, ctc or pdg.",
+        help="proposed (default), ntsmc, nftsmc, gntsmc, ctc, pdg, or beyond the paper "
+        "(docs/adaptive.md): adaptive_tde, adaptive_s, adaptive_gain, ppc.",
         show_default=False,
     ),
     scenario: str = typer.Option(

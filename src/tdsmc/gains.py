@@ -57,6 +57,7 @@ __all__ = [
     "J_PAPER",
     "TAU_PAPER",
     "TORQUE_GAINS",
+    "adaptive_bounds",
     "check_j_bar",
     "choose_j_bar",
     "default_controller",
@@ -73,6 +74,8 @@ TORQUE_GAINS: dict[str, tuple[str, ...]] = {
     "proposed": ("zeta_bar", "xi_bar", "m7", "m8", "dW_bar"),
     "pdg": ("Kp", "Kd"),
 }
+for _name in ("adaptive_tde", "adaptive_s", "adaptive_gain", "ppc"):  # controllers.adaptive
+    TORQUE_GAINS[_name] = TORQUE_GAINS["proposed"]
 #: samples of the reference used by :func:`mass_along_reference` (every ``K * stride`` s)
 REFERENCE_STRIDE = 10
 
@@ -138,6 +141,50 @@ def choose_j_bar(Ms: np.ndarray) -> tuple[tuple[float, ...], float]:
     c = (1.0 - 1e-4) / lam_max  # rounding to 4 digits must not push J_bar above M
     J = tuple(float(f"{x:.4g}") for x in c * D)
     return J, tde_condition(Ms, J)[0]
+
+
+def adaptive_bounds(Ms: np.ndarray, J_bar, j_min_ratio: float = 0.5, j_max_ratio: float = 1.5,
+                    sweeps: int = 8) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+    """``(J_min, J_max, worst)``: the box ``J_min <= J <= J_max`` (diagonal, per joint) in which
+    an adaptive J_bar moves (:mod:`tdsmc.controllers.adaptive`, docs/adaptive.md), and the
+    largest TDE-condition value of any point of it over the mass matrices ``Ms``.
+
+    ``J_min = j_min_ratio J_bar``. ``J_max`` is grown from ``J_bar`` one joint at a time while
+    ``J_max < beta M(q_k)`` (Loewner order) holds at every sample ``k``, ``beta = j_max_ratio``:
+    the largest step of joint ``i`` is ``min_k 1 / [(beta M_k - J)^-1]_ii`` (the Schur
+    complement), of which half is taken, ``sweeps`` rounds over the joints; entries rounded down
+    to 4 significant digits. Every diagonal ``J`` of the box then has
+    ``0 < lambda(M^-1 J) < beta < 2`` on every sample, so ``||I - M^-1 J||_M < 1``: the value
+    returned is ``max(1 - min lambda(M^-1 J_min), max lambda(M^-1 J_max) - 1)``. When ``beta
+    M - J_bar`` is not positive definite somewhere (J_bar above ``beta M``), ``J_max = J_bar``.
+    """
+    Ms = np.asarray(Ms, dtype=np.float64)
+    J0 = np.asarray(J_bar, dtype=np.float64)
+    J = J0.copy()
+    beta = float(j_max_ratio)
+    if np.linalg.eigvalsh(beta * Ms - np.diag(J)[None]).min() > 0.0:
+        for _ in range(sweeps):
+            for i in range(J.shape[0]):
+                A = beta * Ms - np.diag(J)[None]
+                try:
+                    step = float((1.0 / np.linalg.inv(A)[:, i, i]).min())
+                except np.linalg.LinAlgError:  # numerically on the boundary: no room left
+                    step = 0.0
+                if step > 0.0 and np.isfinite(step):
+                    J[i] += 0.5 * step
+    J_max = tuple(max(float(_round_down(x)), float(j)) for x, j in zip(J, J0, strict=True))
+    J_min = tuple(float(_round_down(j_min_ratio * x)) for x in J0)
+    lo = _eig_range(Ms, J_min).min()
+    hi = _eig_range(Ms, J_max).max()
+    return J_min, J_max, float(max(1.0 - lo, hi - 1.0))
+
+
+def _round_down(x: float) -> float:
+    """``x`` rounded down to 4 significant digits."""
+    if x <= 0.0:
+        return x
+    e = np.floor(np.log10(x)) - 3
+    return min(float(np.floor(x / 10.0**e) * 10.0**e), float(x))
 
 
 def check_j_bar(scenario, J_bar, ref=None) -> tuple[float, float]:

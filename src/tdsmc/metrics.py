@@ -77,6 +77,20 @@ def convergence_time(t, e, tol=1e-3):
     return out
 
 
+def funnel_exit_time(t, e, rho):
+    """Per joint, the first sample time at which ``|e_i| >= rho_i`` (the error left its
+    prescribed-performance funnel, docs/adaptive.md); NaN if it never did. ``e`` and ``rho``
+    have shape ``(n_samples, n_dof)``."""
+    e = np.asarray(e)
+    out = np.full(e.shape[1], np.nan)
+    outside = np.abs(e) >= np.asarray(rho)
+    for i in range(e.shape[1]):
+        idx = np.nonzero(outside[:, i])[0]
+        if idx.size:
+            out[i] = t[idx[0]]
+    return out
+
+
 def chattering(t, tau, t0, t1, cutoff_hz=50.0):
     """RMS of the torque content above ``cutoff_hz`` over the window (N·m).
 

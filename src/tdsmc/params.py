@@ -113,11 +113,14 @@ def load_params(path: str | Path) -> ControllerParams:
 
 
 def dump_params(params: ControllerParams, header: str = "") -> str:
-    """The parameter file of ``params`` (every parameter written out), as TOML text; ``header``
+    """The parameter file of ``params`` (every parameter written out but those left as None), as
+    TOML text; ``header``
     becomes leading ``#`` comment lines. :func:`parse_params` of it gives ``params`` back."""
     import tomli_w
 
-    fields = params.model_dump(mode="json")
+    # a field left as None (an adaptive law's J_min / J_max: the robot's) is left out: TOML has
+    # no null, and parsing the file leaves it at its default None again
+    fields = {k: v for k, v in params.model_dump(mode="json").items() if v is not None}
     body = tomli_w.dumps({"controller": params.name, "params": fields})
     lines = [f"# {ln}".rstrip() for ln in header.splitlines()]
     return ("\n".join(lines) + "\n\n" if lines else "") + body

@@ -152,7 +152,14 @@ class Result:
                 "saturation_share": _m.saturation_share(self.tau_cmd, sc.tau_max_array()),
                 "wall_time_s": self.wall_time_s,
             }
+            if "rho" in self.internals:  # a funnel (ppc): whether and when e left it
+                out["funnel_exit_time_s"] = _m.funnel_exit_time(self.t, e, self.internals["rho"])
+                out["funnel_left"] = bool(np.isfinite(out["funnel_exit_time_s"]).any())
         notes = self._metric_notes(out, t0, t1, tol)
+        if "funnel_exit_time_s" in out and _has_missing(out["funnel_exit_time_s"]):
+            inside = [i for i, v in enumerate(out["funnel_exit_time_s"]) if not np.isfinite(v)]
+            notes["funnel_exit_time_s"] = (f"joint(s) {', '.join(map(str, inside))}: |e| stayed "
+                                           "inside the funnel rho(t) for the whole run")  # fmt: skip
         clean = {k: _finite_or_none(v) for k, v in out.items()}
         clean["notes"] = notes
         return clean

@@ -12,6 +12,13 @@ from __future__ import annotations
 
 import difflib
 
+from .adaptive import (
+    AdaptiveGainParams,
+    AdaptiveSlidingParams,
+    AdaptiveTDEParams,
+    ExtendedParams,
+    PPCParams,
+)
 from .base import ControllerError, ControllerParams, StepInputError, StepOutputError
 from .ctc import CTCParams
 from .gntsmc import GNTSMCParams
@@ -21,7 +28,8 @@ from .pdg import PDGParams
 from .proposed import ProposedParams
 from .search import SearchSpace
 
-#: name -> parameter class, in the paper's order (ctc and pdg last: they are ours, not the paper's)
+#: name -> parameter class, in the paper's order (ctc, pdg and the extended laws of
+#: :mod:`.adaptive` last: they are ours, not the paper's)
 REGISTRY: dict[str, type[ControllerParams]] = {}
 PAPER_CONTROLLERS = ("ntsmc", "nftsmc", "gntsmc", "proposed")
 
@@ -56,7 +64,8 @@ def register(params_cls: type[ControllerParams], *, replace: bool = False):
     return params_cls
 
 
-for _cls in (ProposedParams, NTSMCParams, NFTSMCParams, GNTSMCParams, CTCParams, PDGParams):
+for _cls in (ProposedParams, NTSMCParams, NFTSMCParams, GNTSMCParams, CTCParams, PDGParams,
+             AdaptiveTDEParams, AdaptiveSlidingParams, AdaptiveGainParams, PPCParams):
     register(_cls)
 
 
@@ -81,6 +90,11 @@ def resolve(controller: str | ControllerParams) -> ControllerParams:
 
 __all__ = [
     "REGISTRY",
+    "AdaptiveGainParams",
+    "AdaptiveSlidingParams",
+    "AdaptiveTDEParams",
+    "ExtendedParams",
+    "PPCParams",
     "PAPER_CONTROLLERS",
     "ControllerError",
     "ControllerParams",

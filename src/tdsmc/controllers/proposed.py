@@ -110,25 +110,26 @@ class ProposedParams(ControllerParams):
     @model_validator(mode="after")
     def _paper_conditions(self):
         errs = []
+        cls = type(self).__name__  # ProposedParams, or a subclass (controllers.adaptive)
         for k in ("a1", "a2", "a3"):
             v = getattr(self, k)
             if not 0.0 < v < 1.0:
-                errs.append(f"ProposedParams.{k}: got {v!r}; expected 0 < {k} < 1 (Theorem 1)")
+                errs.append(f"{cls}.{k}: got {v!r}; expected 0 < {k} < 1 (Theorem 1)")
         for k in ("h1", "h2", "h3"):
             v = getattr(self, k)
             if v <= 0 or v % 2:
-                errs.append(f"ProposedParams.{k}: got {v!r}; expected an even positive integer")
+                errs.append(f"{cls}.{k}: got {v!r}; expected an even positive integer")
         for k in ("l3", "l5", "l7"):
             v = getattr(self, k)
             if not v > 1.0:
-                errs.append(f"ProposedParams.{k}: got {v!r}; expected {k} > 1")
+                errs.append(f"{cls}.{k}: got {v!r}; expected {k} > 1")
         for k in ("l4", "l6", "l8"):
             v = getattr(self, k)
             if not 0.5 < v < 1.0:
-                errs.append(f"ProposedParams.{k}: got {v!r}; expected 0.5 < {k} < 1")
+                errs.append(f"{cls}.{k}: got {v!r}; expected 0.5 < {k} < 1")
         if self.chi >= 1.0:
             errs.append(
-                f"ProposedParams.chi: got {self.chi!r}; expected 0 < chi < 1 (a small constant)"
+                f"{cls}.chi: got {self.chi!r}; expected 0 < chi < 1 (a small constant)"
             )
         if errs:
             raise ValueError("\n".join(errs))
@@ -223,69 +224,99 @@ def _surface_term(phi1, m5, m6, l5, l6, a2, r2, h2, chi, eps5, eps6, printed):
 
 
 @njit_inline
+def tde_acceleration(p, state, n, i, k, q_i):
+    """The delayed acceleration of eq. (28), ``(q_k - 2 q_{k-1} + q_{k-2}) / K^2``, for t > T = 2K
+    (sample k >= 3), 0 before (ambiguity 2)."""
+    K = p[N_VEC * n + S_K]
+    if k >= 3.0:  # t > T = 2K
+        return (q_i - 2.0 * state[ST_QPREV * n + i] + state[ST_QPREV2 * n + i]) / (K * K)
+    return 0.0
+
+
+@njit_inline
+def proposed_joint(p, state, n, i, k, q_i, e, ed, qdd_ref_i, acc, jb, m7, m8, dw, b_inv, c_b,
+                   transformed):  # fmt: skip
+    """The proposed law for joint ``i`` at sample ``k`` (eqs. 27, 31-33, 47, 51-52), with its
+    state update; returns ``(tau, S, gamma, W_hat, Psi)``.
+
+    ``e, ed`` are the tracking error and its rate, ``acc`` the delayed acceleration
+    (:func:`tde_acceleration`), ``jb`` the TDE gain, ``m7, m8, dw`` the reaching-law gains.
+    With ``transformed`` False this is eq. (52) as printed (``b_inv, c_b`` unused). With it
+    True, ``e, ed`` are a transformed error ``z, z'`` with ``z'' = b e'' + c`` (the prescribed
+    performance variant, :mod:`tdsmc.controllers.adaptive`; ``b_inv = 1 / b``, ``c_b = c / b``,
+    which stay finite at the funnel's edge): the law is applied to ``J_bar z'' = tau_z`` and
+    mapped back by ``tau = W_hat + J_bar qdd_d + (tau_z - J_bar c) / b``, the auxiliary system
+    driven by the transformed excess ``b Delta_tau`` (docs/adaptive.md).
+    """
+    o = N_VEC * n
+    K = p[o + S_K]
+    tde_applied = p[o + S_TDE_APPLIED] > 0.5
+    psi_exact = p[o + S_PSI_EXACT] > 0.5
+    zeta = p[V_ZETA * n + i]
+    xi = p[V_XI * n + i]
+    m3 = p[V_M3 * n + i]
+    m4 = p[V_M4 * n + i]
+    # --- TDE, eqs. (27)-(28)
+    tau_prev = state[ST_TAUSAT * n + i] if tde_applied else state[ST_TAU * n + i]
+    w_hat = tau_prev - jb * acc
+    # --- auxiliary system, eq. (31), one Euler step with the previous Delta_tau
+    gamma = state[ST_GAMMA * n + i]
+    if k >= 1.0:
+        aux = ft_term(
+            gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
+        )
+        gdot = (-zeta * gamma - xi * sgn(gamma) + state[ST_DTAU * n + i]) / jb - aux
+        gamma = gamma + K * gdot
+    aux = ft_term(
+        gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
+    )
+    # --- surface, eq. (47)
+    phi1 = e
+    phi2 = ed - gamma
+    g, dg, dg_printed = _surface_term(
+        phi1, p[V_M5 * n + i], p[V_M6 * n + i], p[o + S_L5], p[o + S_L6], p[o + S_A2],
+        p[o + S_R2], p[o + S_H2], p[o + S_CHI], p[V_EPS5 * n + i], p[V_EPS6 * n + i],
+        not psi_exact,
+    )  # fmt: skip
+    S = phi2 + g
+    psi = (dg if psi_exact else dg_printed) * ed  # phi1' = phi2 + gamma = e'
+    # --- control law, eq. (52)
+    reach = ft_term(S, m7, m8, p[o + S_L7], p[o + S_L8], p[o + S_A3], p[o + S_R3], p[o + S_H3])
+    tau_r = -dw * sgn(S) - reach
+    if transformed:
+        tau_z = -(zeta * gamma + xi * sgn(gamma)) - jb * (aux + psi) + tau_r
+        tau = w_hat + jb * qdd_ref_i + tau_z * b_inv - jb * c_b
+    else:
+        tau_eq = w_hat + jb * (qdd_ref_i - (zeta * gamma + xi * sgn(gamma)) / jb - aux - psi)
+        tau = tau_eq + tau_r
+    tmax = p[V_TAUMAX * n + i]
+    tau_sat = min(max(tau, -tmax), tmax)
+    # --- state update
+    state[ST_QPREV2 * n + i] = state[ST_QPREV * n + i]
+    state[ST_QPREV * n + i] = q_i
+    state[ST_TAUSAT * n + i] = tau_sat
+    state[ST_TAU * n + i] = tau
+    state[ST_GAMMA * n + i] = gamma
+    state[ST_DTAU * n + i] = (tau_sat - tau) / b_inv if transformed else tau_sat - tau
+    return tau, S, gamma, w_hat, psi
+
+
+@njit_inline
 def proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
-    """One sample of the proposed law, eqs. (27), (28), (31)-(33), (47), (51)-(52).
+    """One sample of the proposed law, eqs. (27), (28), (31)-(33), (47), (51)-(52)
+    (:func:`proposed_joint` for each joint).
 
     Internals written: S, gamma, W_hat, Psi.
     """
     n = q.shape[0]
-    o = N_VEC * n
-    K = p[o + S_K]
     k = state[6 * n]
-    tde_applied = p[o + S_TDE_APPLIED] > 0.5
-    psi_exact = p[o + S_PSI_EXACT] > 0.5
     for i in range(n):
-        jb = p[V_JBAR * n + i]
-        zeta = p[V_ZETA * n + i]
-        xi = p[V_XI * n + i]
-        m3 = p[V_M3 * n + i]
-        m4 = p[V_M4 * n + i]
-        # --- TDE, eqs. (27)-(28)
-        if k >= 3.0:  # t > T = 2K
-            acc = (q[i] - 2.0 * state[ST_QPREV * n + i] + state[ST_QPREV2 * n + i]) / (K * K)
-        else:
-            acc = 0.0
-        tau_prev = state[ST_TAUSAT * n + i] if tde_applied else state[ST_TAU * n + i]
-        w_hat = tau_prev - jb * acc
-        # --- auxiliary system, eq. (31), one Euler step with the previous Delta_tau
-        gamma = state[ST_GAMMA * n + i]
-        if k >= 1.0:
-            aux = ft_term(
-                gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
-            )
-            gdot = (-zeta * gamma - xi * sgn(gamma) + state[ST_DTAU * n + i]) / jb - aux
-            gamma = gamma + K * gdot
-        aux = ft_term(
-            gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
-        )
-        # --- surface, eq. (47)
-        e = q[i] - q_ref[i]
-        ed = qd[i] - qd_ref[i]
-        phi1 = e
-        phi2 = ed - gamma
-        g, dg, dg_printed = _surface_term(
-            phi1, p[V_M5 * n + i], p[V_M6 * n + i], p[o + S_L5], p[o + S_L6], p[o + S_A2],
-            p[o + S_R2], p[o + S_H2], p[o + S_CHI], p[V_EPS5 * n + i], p[V_EPS6 * n + i],
-            not psi_exact,
+        acc = tde_acceleration(p, state, n, i, k, q[i])
+        tau, S, gamma, w_hat, psi = proposed_joint(
+            p, state, n, i, k, q[i], q[i] - q_ref[i], qd[i] - qd_ref[i], qdd_ref[i], acc,
+            p[V_JBAR * n + i], p[V_M7 * n + i], p[V_M8 * n + i], p[V_DW * n + i], 1.0, 0.0, False,
         )  # fmt: skip
-        S = phi2 + g
-        psi = (dg if psi_exact else dg_printed) * ed  # phi1' = phi2 + gamma = e'
-        # --- control law, eq. (52)
-        tau_eq = w_hat + jb * (qdd_ref[i] - (zeta * gamma + xi * sgn(gamma)) / jb - aux - psi)
-        reach = ft_term(S, p[V_M7 * n + i], p[V_M8 * n + i], p[o + S_L7], p[o + S_L8], p[o + S_A3],
-                        p[o + S_R3], p[o + S_H3])  # fmt: skip
-        tau_r = -p[V_DW * n + i] * sgn(S) - reach
-        tau = tau_eq + tau_r
-        tmax = p[V_TAUMAX * n + i]
-        tau_sat = min(max(tau, -tmax), tmax)
         tau_out[i] = tau
-        # --- state update
-        state[ST_QPREV2 * n + i] = state[ST_QPREV * n + i]
-        state[ST_QPREV * n + i] = q[i]
-        state[ST_TAUSAT * n + i] = tau_sat
-        state[ST_TAU * n + i] = tau
-        state[ST_GAMMA * n + i] = gamma
-        state[ST_DTAU * n + i] = tau_sat - tau
         int_out[0, i] = S
         int_out[1, i] = gamma
         int_out[2, i] = w_hat

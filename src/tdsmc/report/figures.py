@@ -46,8 +46,11 @@ def overview_figure(res):
     """Tracking error (log scale) and applied torque per joint for one run, every axis labelled
     with its quantity and unit, the torque limits in the legend."""
     n = res.q.shape[1]
-    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.4), sharex=True, squeeze=False)
+    adaptive = "J_bar" in res.internals and "kappa" in res.internals
+    rows = 3 if adaptive else 2
+    fig, axes = plt.subplots(rows, n, figsize=(4.2 * n, 3.2 * rows), sharex=True, squeeze=False)
     tau_max = res.scenario.tau_max_array()
+    rho = res.internals.get("rho")
     for i in range(n):
         ax = axes[0, i]
         ax.semilogy(
@@ -56,6 +59,8 @@ def overview_figure(res):
             lw=0.8,
             label=f"|e{i + 1}| = |q{i + 1} − q{i + 1},d|",
         )
+        if rho is not None:  # the prescribed-performance funnel (ppc)
+            ax.semilogy(res.t, rho[:, i], "k--", lw=0.8, label=f"funnel ρ{i + 1}(t)")
         ax.set_title(f"joint {i + 1}: tracking error")
         ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
         ax.set_xlabel("t (s)")
@@ -71,12 +76,31 @@ def overview_figure(res):
         ax.set_xlabel("t (s)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
+        if adaptive:
+            _adaptive_axes(axes[2, i], res, i)
     rm = ", ".join(f"{v:.2e}" for v in res.rmse)
     fig.suptitle(
         f"{res.controller} on {res.plant}: {res.message}; RMSE {res.rmse_window} s = [{rm}] rad"
     )
     fig.tight_layout()
     return fig
+
+
+def _adaptive_axes(ax, res, i):
+    """The adaptive state of joint ``i`` (docs/adaptive.md): J_bar (left axis) and the
+    switching-gain factor kappa (right axis) over the run."""
+    ax.plot(res.t, res.internals["J_bar"][:, i], color="tab:purple", lw=0.8,
+            label=f"J̄{i + 1} (kg·m²)")  # fmt: skip
+    ax.set_ylabel(f"J̄{i + 1} (kg·m²)")
+    ax.set_xlabel("t (s)")
+    ax.set_title(f"joint {i + 1}: adaptive J̄ and gain factor κ")
+    ax.grid(True, alpha=0.3)
+    ax.tick_params(labelbottom=True)
+    tw = ax.twinx()
+    tw.plot(res.t, res.internals["kappa"][:, i], color="tab:green", lw=0.8, label=f"κ{i + 1}")
+    tw.set_ylabel(f"κ{i + 1} (1)")
+    lines = ax.get_lines() + tw.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper right")
 
 
 # ------------------------------------------------------------------------------ small helpers

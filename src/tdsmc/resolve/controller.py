@@ -1,15 +1,27 @@
 """The controller a run of a scenario uses: a registered name gets the robot's default gains
 (:func:`tdsmc.gains.default_controller`; the paper's Table 1 on the paper's robot); a parameter
 object is used as given, after its ``J_bar`` (a proposed controller's) is checked against the
-TDE condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`). Both are cached per
-scenario: a study's thousand runs of one condition choose J_bar once."""
+TDE condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`). An adaptive law's box
+``J_min <= J_bar <= J_max`` (:mod:`tdsmc.controllers.adaptive`) left to the robot is computed
+here from the robot's mass matrix along the path (:func:`tdsmc.gains.adaptive_bounds`), and
+every box is checked on the true plant. All are cached per scenario: a study's thousand runs
+of one condition choose J_bar once."""
 
 from __future__ import annotations
 
 import functools
 
+import numpy as np
+
 from .. import gains
-from ..controllers import ControllerParams, ProposedParams, resolve
+from ..controllers import (
+    ControllerError,
+    ControllerParams,
+    ExtendedParams,
+    PPCParams,
+    ProposedParams,
+    resolve,
+)
 
 __all__ = ["controller_for"]
 
@@ -18,14 +30,77 @@ def controller_for(scenario, controller) -> ControllerParams:
     """The controller a run of ``scenario`` uses: a name gets the robot's default gains
     (:func:`tdsmc.gains.default_controller`; the paper's on the paper's robot); a parameter
     object is used as given, after checking a proposed controller's ``J_bar`` against the TDE
-    condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`)."""
+    condition on the scenario's path (:func:`tdsmc.gains.check_j_bar`). An adaptive law's
+    ``J_min`` / ``J_max`` left as None are filled in (:func:`adaptive_box`)."""
     if isinstance(controller, ControllerParams):
-        if isinstance(controller, ProposedParams):
-            _checked_j_bar(scenario, tuple(controller.J_bar))
-        return controller
-    if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
-        return resolve(controller)
-    return _default_controller_cached(scenario, controller, gains.default_controller)
+        ctrl = controller
+        if isinstance(ctrl, ProposedParams):
+            _checked_j_bar(scenario, tuple(ctrl.J_bar))
+    elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+        ctrl = resolve(controller)
+    else:
+        ctrl = _default_controller_cached(scenario, controller, gains.default_controller)
+    if isinstance(ctrl, ExtendedParams):
+        ctrl = adaptive_box(scenario, ctrl)
+    if isinstance(ctrl, PPCParams):
+        _check_funnel(scenario, ctrl)
+    return ctrl
+
+
+def _check_funnel(scenario, ctrl: PPCParams) -> None:
+    """The initial error ``e(0) = initial.q_offset_rad`` must lie inside the funnel:
+    ``|e_i(0)| < rho0_i`` (the transformation is undefined outside it)."""
+    n = scenario.n_dof
+    e0 = np.abs(np.asarray(scenario.initial.q_offset_rad, dtype=np.float64))
+    rho0 = ctrl.vec("rho0", n)
+    bad = [i for i in range(n) if not e0[i] < rho0[i]]
+    if bad:
+        shown = ", ".join(f"rho0[{i}] = {rho0[i]:g} <= |e_{i}(0)| = {e0[i]:g}" for i in bad)
+        raise ControllerError(
+            f"PPCParams.rho0: got {shown}; expected the initial error "
+            "(initial.q_offset_rad) strictly inside the funnel, |e_i(0)| < rho0_i"
+        )
+
+
+def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:
+    """``ctrl`` with its box: ``J_min`` / ``J_max`` left as None from
+    :func:`tdsmc.gains.adaptive_bounds` on the robot as described along the scenario's path
+    (the controller knows no more), then the whole box checked on the true plant: every
+    ``J`` in it must meet ``||I - M(q)^-1 J|| < 1`` on the whole reference, else
+    :class:`~tdsmc.controllers.ControllerError` naming the field."""
+    J_min, J_max = ctrl.J_min, ctrl.J_max
+    if J_min is None or J_max is None:
+        lo, hi = _bounds_cached(scenario, tuple(ctrl.J_bar), ctrl.j_min_ratio, ctrl.j_max_ratio)
+        J_min = lo if J_min is None else J_min
+        J_max = hi if J_max is None else J_max
+        ctrl = ctrl.model_copy(update={"J_min": tuple(min(a, b) for a, b in
+                                                      zip(J_min, ctrl.J_bar, strict=True)),
+                                       "J_max": J_max})  # fmt: skip
+        ctrl = type(ctrl)(**ctrl.model_dump())  # validated again (J_min <= J_bar <= J_max)
+    _checked_box(scenario, tuple(ctrl.J_min), tuple(ctrl.J_max))
+    return ctrl
+
+
+@functools.lru_cache(maxsize=64)
+def _bounds_cached(scenario, J_bar, j_min_ratio, j_max_ratio):
+    _, Ms = gains.mass_along_reference(scenario, true_plant=False)
+    if Ms.shape[-1] != len(J_bar):
+        raise ControllerError(
+            f"ProposedParams.J_bar: got {len(J_bar)} entries; expected n_dof = {Ms.shape[-1]}"
+        )
+    J_min, J_max, _ = gains.adaptive_bounds(Ms, J_bar, j_min_ratio, j_max_ratio)
+    return J_min, J_max
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_box(scenario, J_min, J_max):
+    for field, J in (("J_min", J_min), ("J_max", J_max)):
+        try:
+            gains.check_j_bar(scenario, J)
+        except ControllerError as exc:
+            raise ControllerError(
+                str(exc).replace("ProposedParams.J_bar", f"{field} (the adaptive J_bar's box)")
+            ) from None
 
 
 @functools.lru_cache(maxsize=64)
