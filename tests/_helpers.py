@@ -84,3 +84,42 @@ def dask_cluster(tmp_path, env, n_workers):
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait(timeout=15)
         log.close()
+
+
+@__import__("contextlib").contextmanager
+def tmpfs(path, size="1M", read_only=False):
+    """A small tmpfs mounted at ``path`` (created) for the duration: a disk that fills up, or a
+    read-only one (where root's writes fail too). Skips the test, with the reason, where
+    mounting is not possible (not root, no mount, a container without the capability)."""
+    import os
+    import shutil
+    import subprocess
+
+    import pytest
+
+    if not hasattr(os, "geteuid") or os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a tmpfs needs root and mount(8)")
+    path.mkdir(parents=True, exist_ok=True)
+    opts = f"size={size}" + (",ro" if read_only else "")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)],
+                       capture_output=True, text=True)  # fmt: skip
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip() or r.returncode}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], capture_output=True)
+
+
+def fill_disk(folder) -> None:
+    """Write a file into ``folder`` until its file system is full."""
+    import os
+
+    fd = os.open(os.path.join(folder, "filler"), os.O_WRONLY | os.O_CREAT, 0o644)
+    try:
+        while True:
+            os.write(fd, b"\0" * 65536)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

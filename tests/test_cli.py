@@ -60,7 +60,8 @@ def test_help_reads_well_at_80_columns(cmd):
         listed = re.findall(r"^  (\w+) {2,}(.+)$", text.split("Commands:")[1], flags=re.M)
         assert {c for c, _ in listed} >= set(COMMANDS)
         assert all(h.endswith(".") for _, h in listed if _ in COMMANDS), listed
-        assert "Exit codes" in text and "2  bad input" in text
+        assert "Exit codes" in text and re.search(r"\b2 +bad input", text)
+        assert re.search(r"\b130 +interrupted \(Ctrl-C\)", text)  # issue 19
 
 
 def test_simulate_writes_the_files_it_names(tmp_path):

@@ -1,7 +1,10 @@
 """The ``tdsmc`` command line.
 
-Exit codes: 0 success; 1 a run that failed or diverged (its outputs are still written); 2 bad
-input or usage (every problem is printed as one ``error:`` block before any work; no traceback).
+Exit codes: 0 success; 1 a run that failed or diverged (its outputs are still written), or
+that could not be written (a full disk); 2 bad input or usage (every problem is printed as one
+``error:`` block before any work; no traceback); 130 interrupted (Ctrl-C), with one message.
+A reader that closes the pipe early (``tdsmc check f.toml | head -1``) ends the command
+quietly, with 141 (128 + SIGPIPE, as ``cat`` would).
 """
 
 from __future__ import annotations
@@ -16,18 +19,56 @@ import typer
 
 #: Exit codes (also in ``tdsmc --help`` and the README).
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-#: Ctrl-C (SIGINT) during `tdsmc study run`: 128 + SIGINT, the shell's convention
+#: Ctrl-C (SIGINT): 128 + SIGINT, the shell's convention
 EXIT_INTERRUPTED = 130
+#: the reader of our output closed the pipe: 128 + SIGPIPE, what a process killed by it returns
+EXIT_BROKEN_PIPE = 141
 
 _EPILOG = """\b
 Exit codes:
-  0  success
-  1  a run failed or diverged (its outputs are still written)
-  2  bad input or usage (all problems printed, nothing run)
+  0    success
+  1    a run failed or diverged (its outputs are still written), or its
+       outputs could not be written (a full disk)
+  2    bad input or usage (all problems printed, nothing run)
+  130  interrupted (Ctrl-C)
 
 Run 'tdsmc COMMAND --help' for a command's options."""
 
-app = typer.Typer(
+class _App(typer.Typer):
+    """The command line, ending quietly when the reader of its output goes away (SIGPIPE) and
+    with 130 and one message on Ctrl-C wherever it lands."""
+
+    def __call__(self, *args, **kwargs):
+        try:
+            return super().__call__(*args, **kwargs)
+        except BrokenPipeError:
+            _quiet_broken_pipe()
+        except KeyboardInterrupt:
+            _say_interrupted("interrupted")
+
+
+def _quiet_broken_pipe():
+    """The reader closed our stdout: stop without a word (Python would print an error when it
+    flushes stdout at exit, so point it at /dev/null first)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover
+        pass
+    raise SystemExit(EXIT_BROKEN_PIPE)
+
+
+def _say_interrupted(msg: str):
+    try:
+        typer.secho(msg, fg=typer.colors.YELLOW, err=True)
+    except (BrokenPipeError, OSError):  # pragma: no cover
+        pass
+    raise SystemExit(EXIT_INTERRUPTED)
+
+
+app = _App(
     help="Time-delay nonsingular fast terminal sliding mode control for robot manipulators: "
     "simulate the paper's controllers, reproduce its experiment, export the robot.",
     epilog=_EPILOG,
@@ -105,13 +146,30 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     return (ScenarioError, ControllerError, OutputPathError, OSError)
 
 
+#: errno values of a write that failed for want of room or of a working disk (exit 1)
+_DISK_ERRNOS = {28, 122, 5}  # ENOSPC, EDQUOT, EIO
+
+
 def _guard(fn):
-    """Run a command; our validation errors become a clean ``error:`` block and exit 2."""
+    """Run a command; our validation errors become a clean ``error:`` block and exit 2; a full
+    disk, exit 1 naming the path; Ctrl-C, exit 130 with one message; a closed pipe, quietly."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
+        except BrokenPipeError:
+            _quiet_broken_pipe()
+        except KeyboardInterrupt:
+            _say_interrupted("interrupted (Ctrl-C): nothing was written or replaced (outputs "
+                             "appear only when complete)")  # fmt: skip
+        except OSError as e:
+            if e.errno not in _DISK_ERRNOS:
+                _bad_input([_os_message(e)])
+            typer.secho(f"error: {_os_message(e)}; nothing was written or replaced (outputs "
+                        "appear only when complete): free some space and rerun",
+                        fg=typer.colors.RED, err=True)  # fmt: skip
+            raise typer.Exit(code=EXIT_RUN_FAILED) from None
         except _input_errors() as e:
             msg = str(e)
             if isinstance(e, OSError) and e.filename is not None and str(e.filename) not in msg:
@@ -123,6 +181,13 @@ def _guard(fn):
             raise typer.Exit(code=1) from None
 
     return wrapper
+
+
+def _os_message(e: OSError) -> str:
+    msg = str(e)
+    if e.filename is not None and str(e.filename) not in msg:
+        msg = f"{e.filename}: {msg}"
+    return msg
 
 
 def _figure_error():
@@ -622,7 +687,7 @@ def study_run(
     Exits 1 if some runs failed or diverged (the study itself completed) or the Dask cluster
     failed under it; 130 on Ctrl-C (the runs in flight are finished and stored; rerunning
     resumes)."""
-    from .studies.runner import StudyClusterError, StudyInterrupted, run_study
+    from .studies.runner import StudyClusterError, StudyDiskFull, StudyInterrupted, run_study
 
     problems: list[str] = []
     if workers is not None and workers < 1:
@@ -642,7 +707,7 @@ def study_run(
         typer.secho("study: interrupted before any run started; nothing new was stored",
                     fg=typer.colors.YELLOW, err=True)  # fmt: skip
         raise typer.Exit(code=EXIT_INTERRUPTED) from None
-    except StudyClusterError as e:
+    except (StudyClusterError, StudyDiskFull) as e:
         typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
         raise typer.Exit(code=EXIT_RUN_FAILED) from None
     typer.echo(

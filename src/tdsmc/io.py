@@ -42,11 +42,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None:  # a failed write: name the file
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
     return path
 
@@ -183,9 +185,42 @@ def _check_creatable(p: Path, option: str) -> list[str]:
 
 
 def _as_path(path, option: str) -> Path:
+    """The absolute, resolved output path; :class:`OutputPathError` if it is empty or a link
+    would be followed out of what the user named (:func:`link_problems`)."""
     if path is None or os.fspath(path) == "":
         raise OutputPathError(f"{option}: got ''; expected a path")
+    problems = link_problems(path, option)
+    if problems:
+        raise OutputPathError("\n".join(problems))
     return Path(os.path.realpath(os.fspath(path)))
+
+
+def link_problems(path, option: str = "--out") -> list[str]:
+    """Symbolic links an output path must not go through: a dangling link anywhere in it
+    (following it would create its target, anywhere on the file system), and a link as its
+    last component (the output would be written, or a folder replaced, where the link points
+    rather than where the user named). Links to existing folders before the last component
+    are followed as the file system does."""
+    raw = os.fspath(path)
+    parts = Path(raw).parts
+    cur = Path(parts[0]) if parts else Path(".")
+    for i, part in enumerate(parts):
+        cur = cur if i == 0 else cur / part
+        if not os.path.islink(cur):
+            continue
+        try:
+            target = os.readlink(cur)
+        except OSError:  # pragma: no cover - raced away
+            target = "?"
+        if not os.path.exists(cur):
+            return [f"{option}: {raw!r}: {str(cur)!r} is a symbolic link to {target!r}, which does "
+                    "not exist; refusing to follow it (that would create its target); expected "
+                    "a path of real folders, or the link's target made first"]  # fmt: skip
+        if i == len(parts) - 1:
+            return [f"{option}: {raw!r} is a symbolic link (to {target!r}); expected a path that "
+                    "is not a link (tdsmc does not write through a link: give its target, "
+                    f"{os.path.realpath(cur)!r}, itself)"]  # fmt: skip
+    return []
 
 
 def _run_dir_files(d: Path) -> list[str]:
@@ -247,6 +282,30 @@ def output_dir_problems(path, option: str = "--out") -> list[str]:
             "expected a new or empty folder, or one holding an earlier run (refusing to delete them)"
         )
     return problems
+
+
+def study_dir_problems(path, option: str = "--out") -> list[str]:
+    """Why a study cannot be run into folder ``path`` (empty list: it can): ``path`` may not
+    exist yet (created like ``mkdir -p``); if it exists it must be a writable folder (its
+    ``study.db`` is resumed, or refused if it holds another study: checked on opening)."""
+    try:
+        p = _as_path(path, option)
+    except OutputPathError as e:
+        return [str(e)]
+    if p.parent == p:
+        return [f"{option}: got {str(p)!r}; expected a folder below the filesystem root"]
+    if not os.path.lexists(p):
+        return _check_creatable(p, option)
+    if not p.is_dir():
+        return [f"{option}: {str(p)!r} is an existing file; expected a folder (new, or holding a "
+                "study to resume)"]  # fmt: skip
+    if not os.access(p, os.W_OK | os.X_OK):
+        return [f"{option}: {str(p)!r} is not writable"]
+    db = p / "study.db"
+    if os.path.islink(db) or (os.path.lexists(db) and not db.is_file()):
+        return [f"{option}: {str(db)!r} is not a regular file (a link, a folder); expected the "
+                "study store itself, or none"]  # fmt: skip
+    return []
 
 
 def output_file_problems(path, option: str = "--out") -> list[str]:

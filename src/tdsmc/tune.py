@@ -351,8 +351,10 @@ def tune_dir_problems(path, option: str = "--out") -> list[str]:
     """Why ``path`` cannot hold a tuning: it may not exist (created), be empty, or hold a
     tuning (``optuna.db``, ``best.toml``, ``trials.csv``, ``tune.json``, per-controller
     folders of those); anything else is refused, never deleted."""
-    from .io import output_dir_problems
+    from .io import link_problems, output_dir_problems
 
+    if path not in (None, "") and link_problems(path, option):
+        return link_problems(path, option)
     p = Path(os.path.realpath(os.fspath(path))) if path not in (None, "") else None
     if p is None or not p.exists() or not p.is_dir():
         return output_dir_problems(path, option)

@@ -185,6 +185,8 @@ def _draw_one(spec: FigureSpec, data, out_dir: Path, formats, dpi, pdf_dpi) -> F
             paths[fmt] = atomic_write_bytes(out_dir / f"{spec.name}.{fmt}", buf.getvalue())
             if k == 0 and fig.get_layout_engine() is not None:
                 fig.set_layout_engine("none")  # keep the layout computed for the first format
+    except OSError:  # writing the file (a full disk): not the figure's fault, the caller's error
+        raise
     except Exception as e:
         raise FigureError(spec.name, f"saving: {type(e).__name__}: {e}") from e
     finally:
@@ -193,6 +195,35 @@ def _draw_one(spec: FigureSpec, data, out_dir: Path, formats, dpi, pdf_dpi) -> F
 
 
 _WORKER_STATE: tuple | None = None
+
+
+def _worker_init(parent: int) -> None:
+    """In each forked figure worker: end with the parent. Ctrl-C is the parent's to handle
+    (one message; the pool is then terminated), and a parent killed outright (kill -9) takes
+    its workers with it (Linux ``PR_SET_PDEATHSIG``; elsewhere a thread watching the parent's
+    pid) instead of leaving orphans that print BrokenPipeError tracebacks into the terminal."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            pr_set_pdeathsig = 1
+            ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover
+            pass
+    if os.getppid() != parent:  # the parent died before the line above
+        os._exit(0)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(0)
+
+    threading.Thread(target=watch, name="tdsmc-parent-watch", daemon=True).start()
 
 
 def _draw_in_worker(index: int):
@@ -250,7 +281,8 @@ def draw_figures(
     if workers > 1 and len(specs) > 1 and can_fork:
         _WORKER_STATE = (specs, data, out_dir, formats, dpi, pdf_dpi)
         try:
-            with mp.get_context("fork").Pool(workers) as pool:
+            with mp.get_context("fork").Pool(workers, initializer=_worker_init,
+                                             initargs=(os.getpid(),)) as pool:  # fmt: skip
                 for i, drawn, err in pool.imap_unordered(_draw_in_worker, order, chunksize=1):
                     if err is not None:
                         raise FigureError(*err)

@@ -17,10 +17,11 @@ from pathlib import Path
 
 from .plan import Plan, make_plan
 from .spec import Study, StudyError, load_study
-from .store import DB_NAME, Store, remove_store, result_row
+from .store import DB_NAME, Store, StoreWriteError, StudyLock, remove_store, result_row
 
 __all__ = [
     "StudyClusterError",
+    "StudyDiskFull",
     "StudyInterrupted",
     "StudySummary",
     "open_study",
@@ -40,6 +41,19 @@ class StudyInterrupted(Exception):
         self.n_stored, self.n_planned, self.path = n_stored, n_planned, path
         super().__init__(f"interrupted: {n_stored} of {n_planned} runs are stored in {path}; "
                          "rerun the same command to resume")  # fmt: skip
+
+
+class StudyDiskFull(Exception):
+    """Writing the store failed (the disk is full, or an I/O error) during a study: the run
+    failed (exit 1); every row committed before is kept, and rerunning once there is room
+    resumes (the result is that of an uninterrupted run)."""
+
+    def __init__(self, exc: OSError, n_stored: int | None, n_planned: int, path) -> None:
+        self.n_stored, self.n_planned, self.path = n_stored, n_planned, path
+        kept = (f"{n_stored} of {n_planned} runs are stored" if n_stored is not None
+                else "every run stored before is kept")  # fmt: skip
+        super().__init__(f"{path}: writing the study store failed: {exc.strerror}; {kept}; "
+                         "free some space and rerun the same command to resume")  # fmt: skip
 
 
 class StudyClusterError(Exception):
@@ -106,36 +120,46 @@ def open_study(
 ) -> tuple[Study, Plan, Store]:
     """Validate, plan and open (or create) the store in ``out``; refuse a different study.
 
-    Raises :class:`StudyError` (a bad study file, a condition failing pre-flight, or ``out``
-    holding another study without ``restart``)."""
+    Raises :class:`StudyError` (a bad study file or ``--out``, a condition failing pre-flight,
+    ``out`` holding another study without ``restart``, or a file that is not a tdsmc study
+    store: :class:`~tdsmc.studies.store.StoreDamaged`). The caller holds the folder's
+    :class:`~tdsmc.studies.store.StudyLock` (:func:`run_study` does)."""
+    from ..io import study_dir_problems
+
+    problems = study_dir_problems(out, "--out")
     if not isinstance(study, Study):
-        study = load_study(study)
+        try:
+            study = load_study(study)
+        except StudyError as exc:
+            raise StudyError([*exc.problems, *problems], source=exc.source) from None
+    if problems:
+        raise StudyError(problems)
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise StudyError([f"--out: got {str(out)!r}; expected a folder (it is a file)"])
     plan = make_plan(study)
     if restart:
         remove_store(out)
     store = Store(out)
-    info = store.info()
-    if info is None:
-        from .. import __version__
+    try:
+        info = store.info()
+        if info is None:
+            from .. import __version__
 
-        store.initialise(study, plan, __version__)
-        return study, plan, store
-    if info["study_hash"] != study.hash:
+            store.initialise(study, plan, __version__)
+            return study, plan, store
+        if info["study_hash"] != study.hash:
+            raise StudyError([
+                f"--out: {str(out / DB_NAME)!r} holds a different study (created "
+                f"{info['created_utc']}; its study file or base scenario differ from this one); "
+                "expected the same study file to resume, another --out, or --restart to discard "
+                "its results and start over"
+            ])  # fmt: skip
+        stored = {r["run_id"] for r in store.planned()}
+        if stored != {r.run_id for r in plan.runs}:  # pragma: no cover - same hash, same plan
+            raise StudyError([f"--out: the stored plan of {str(out / DB_NAME)!r} differs from "
+                              "this study's plan; use --restart"])  # fmt: skip
+    except BaseException:
         store.close()
-        raise StudyError([
-            f"--out: {str(out / DB_NAME)!r} holds a different study (created "
-            f"{info['created_utc']}; its study file or base scenario differ from this one); "
-            "expected the same study file to resume, another --out, or --restart to discard "
-            "its results and start over"
-        ])  # fmt: skip
-    stored = {r["run_id"] for r in store.planned()}
-    if stored != {r.run_id for r in plan.runs}:  # pragma: no cover - same hash, same plan
-        store.close()
-        raise StudyError([f"--out: the stored plan of {str(out / DB_NAME)!r} differs from "
-                          "this study's plan; use --restart"])  # fmt: skip
+        raise
     return study, plan, store
 
 
@@ -159,44 +183,77 @@ class _Progress:
 def run_study(study: Study | str | Path, out, *, workers: int | None = None,
               scheduler: str | None = None, restart: bool = False, progress: bool = True,
               on_result: Callable[[str, dict], None] | None = None) -> StudySummary:  # fmt: skip
-    """Run (or resume) a study into folder ``out``; see :mod:`tdsmc.studies`."""
-    from ..sim import default_workers
+    """Run (or resume) a study into folder ``out``; see :mod:`tdsmc.studies`.
+
+    Holds the folder's :class:`~tdsmc.studies.store.StudyLock` throughout: a second process on
+    the same ``out`` raises :class:`~tdsmc.studies.store.StudyLocked` (a :class:`StudyError`)
+    at once. A full disk raises :class:`StudyDiskFull` (every committed row kept)."""
 
     t0 = time.perf_counter()
-    study, plan, store = open_study(study, out, restart=restart)
-    try:
-        done = store.done_ids()
-        pending = [r for r in plan.runs if r.run_id not in done]
-        n_dof = study.base.n_dof
-        prog = _Progress(len(plan.runs), len(done), progress)
-        if progress:
-            print(f"study: {len(plan.runs)} runs planned ({len(plan.conditions)} conditions x "
-                  f"{len(study.controllers)} controllers), {len(done)} already done, "
-                  f"{len(pending)} to run", file=sys.stderr, flush=True)  # fmt: skip
+    from ..io import study_dir_problems
 
-        def write(item: dict) -> None:
-            store.insert_result(item["run_id"], item["row"])
-            prog.update(item["row"]["status"] == "ok")
-            if on_result is not None:
-                on_result(item["run_id"], item["row"])
-
+    problems = study_dir_problems(out, "--out")
+    if problems:  # before creating the folder for its lock
+        if not isinstance(study, Study):
+            try:
+                load_study(study)
+            except StudyError as exc:
+                problems = [*exc.problems, *problems]
+        raise StudyError(problems)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    with StudyLock(out):
         try:
-            if pending and scheduler:
-                _run_dask(scheduler, plan, pending, n_dof, write)
-            elif pending:
-                n_workers = max(1, int(workers or default_workers()))
-                _run_local(plan, pending, n_dof, n_workers, write)
-        except KeyboardInterrupt:
-            n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
-            raise StudyInterrupted(n_all, len(plan.runs), store.path) from None
-        except StudyClusterError as exc:
-            n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
-            raise StudyClusterError(f"{exc}; {n_all} of {len(plan.runs)} runs are stored in "
-                                    f"{store.path}; rerun the same command to resume") from None  # fmt: skip
-        n_ok = store.con.execute("SELECT COUNT(*) FROM results WHERE status = 'ok'").fetchone()[0]
-        n_all = store.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
-    finally:
-        store.close()
+            study, plan, store = open_study(study, out, restart=restart)
+        except StoreWriteError as exc:  # a full disk while storing the plan: nothing stored
+            raise StudyDiskFull(exc, 0, 0, Path(out) / DB_NAME) from None
+        try:
+            return _run_opened(study, plan, store, t0, workers, scheduler, progress, on_result)
+        finally:
+            store.close()
+
+
+def _run_opened(study, plan, store, t0, workers, scheduler, progress, on_result) -> StudySummary:
+    from ..sim import default_workers
+
+    done = store.done_ids()
+    pending = [r for r in plan.runs if r.run_id not in done]
+    n_dof = study.base.n_dof
+    prog = _Progress(len(plan.runs), len(done), progress)
+    if progress:
+        print(f"study: {len(plan.runs)} runs planned ({len(plan.conditions)} conditions x "
+              f"{len(study.controllers)} controllers), {len(done)} already done, "
+              f"{len(pending)} to run", file=sys.stderr, flush=True)  # fmt: skip
+
+    def write(item: dict) -> None:
+        store.insert_result(item["run_id"], item["row"])
+        prog.update(item["row"]["status"] == "ok")
+        if on_result is not None:
+            on_result(item["run_id"], item["row"])
+
+    def n_stored() -> int | None:
+        try:
+            return store.count()
+        except (StoreWriteError, StudyError):
+            return None
+
+    try:
+        if pending and scheduler:
+            _run_dask(scheduler, plan, pending, n_dof, write)
+        elif pending:
+            n_workers = max(1, int(workers or default_workers()))
+            _run_local(plan, pending, n_dof, n_workers, write)
+    except KeyboardInterrupt:
+        raise StudyInterrupted(n_stored(), len(plan.runs), store.path) from None
+    except StoreWriteError as exc:
+        raise StudyDiskFull(exc, n_stored(), len(plan.runs), store.path) from None
+    except StudyClusterError as exc:
+        raise StudyClusterError(f"{exc}; {n_stored()} of {len(plan.runs)} runs are stored in "
+                                f"{store.path}; rerun the same command to resume") from None  # fmt: skip
+    try:
+        n_ok = store.count("ok")
+        n_all = store.count()
+    except StoreWriteError as exc:
+        raise StudyDiskFull(exc, None, len(plan.runs), store.path) from None
     return StudySummary(len(plan.runs), len(done), len(pending), n_ok, n_all - n_ok,
                         time.perf_counter() - t0)  # fmt: skip
 

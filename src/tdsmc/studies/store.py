@@ -16,19 +16,126 @@ Tables:
 
 A process killed at any moment loses at most the runs whose rows were not yet committed:
 SQLite's journal makes every transaction all-or-nothing, and a run id is never written twice.
+
+A file that is not such a store (random bytes, a truncated or otherwise damaged file, another
+program's SQLite database) is never changed: every SQLite failure becomes one of our errors
+(:class:`StoreDamaged`: not a tdsmc study store or damaged, bad input; :class:`StoreWriteError`:
+the disk is full or failing, the run failed). The store carries SQLite's ``application_id``
+:data:`APPLICATION_ID` (stores written before it existed are recognised by their tables).
+
+:class:`StudyLock`: the process running a study holds an advisory lock (``flock``) on
+``DIR/study.db.lock``, which names its pid; a second process refuses at once (:class:`StudyLocked`).
+The kernel releases the lock when its holder dies, so a lock left by a killed process is
+simply taken over.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import math
+import os
 import sqlite3
 import time
 from pathlib import Path
 
 from ..io import dumps_strict
+from .spec import StudyError
 
 DB_NAME = "study.db"
+LOCK_NAME = DB_NAME + ".lock"
+#: SQLite ``PRAGMA application_id`` of a tdsmc study store ("tdsS")
+APPLICATION_ID = 0x74647353
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+#: the tables (and the study table's columns) of a store
+_TABLES = {"study", "planned", "results"}
+_STUDY_COLUMNS = {"study_toml", "study_hash", "base_scenario_toml", "factor_paths", "n_dof"}
+
+
+class StoreDamaged(StudyError):
+    """``DIR/study.db`` is not a tdsmc study store, or is damaged (bad input: nothing was
+    changed; the message says how to start over without deleting anything else)."""
+
+
+class StoreWriteError(OSError):
+    """Writing ``DIR/study.db`` failed (the disk is full, or an I/O error): the run failed; every
+    row committed before is kept and rerunning resumes."""
+
+
+class StudyLocked(StudyError):
+    """Another process is running a study into the same folder (its pid is in the message)."""
+
+    def __init__(self, directory, pid: int | None) -> None:
+        self.pid = pid
+        who = f"pid {pid}" if pid is not None else "a process whose pid could not be read"
+        super().__init__([
+            f"--out: {str(directory)!r} is in use by another 'tdsmc study run' ({who}, lock "
+            f"{str(Path(directory) / LOCK_NAME)!r}); expected one run of a study at a time: wait "
+            "for it to finish, or stop it"
+            + (f" (kill {pid})" if pid is not None else "")
+            + " and rerun the same command to resume"
+        ])  # fmt: skip
+
+
+def _start_over(path: Path, deletable: bool) -> str:
+    d = path.parent
+    how = (f"start over with --restart (it deletes {DB_NAME} and its -wal/-shm files only), "
+           if deletable else "")  # fmt: skip
+    return (f"nothing was changed; {how}give another --out (a new folder), or move the file "
+            f"aside (mv {str(path)!r} {str(d / (DB_NAME + '.bad'))!r}) and rerun")
+
+
+def _header_is_tdsmc(path: Path) -> bool:
+    """Whether the file's SQLite header carries our application_id (readable even when the
+    rest of the file is damaged)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(100)
+    except OSError:
+        return False
+    return (len(head) == 100 and head.startswith(_SQLITE_MAGIC)
+            and int.from_bytes(head[68:72], "big") == APPLICATION_ID)  # fmt: skip
+
+
+def _primary(exc: sqlite3.Error) -> int | None:
+    code = getattr(exc, "sqlite_errorcode", None)
+    return None if code is None else code & 0xFF
+
+
+#: SQLite primary result codes
+_SQLITE_READONLY, _SQLITE_IOERR, _SQLITE_CORRUPT, _SQLITE_FULL = 8, 10, 11, 13
+_SQLITE_CANTOPEN, _SQLITE_NOTADB = 14, 26
+
+
+def translate(exc: sqlite3.Error, path: Path) -> Exception:
+    """Our exception for a SQLite failure on the store at ``path``."""
+    code = _primary(exc)
+    if code in (_SQLITE_FULL, _SQLITE_IOERR):
+        what = "the disk is full" if code == _SQLITE_FULL else "a disk I/O error"
+        return StoreWriteError(28 if code == _SQLITE_FULL else 5, f"{what} ({exc})", str(path))
+    if code == _SQLITE_READONLY:
+        return StoreDamaged([f"--out: {str(path)!r} is not writable ({exc}); expected a "
+                             "writable study folder"])  # fmt: skip
+    if code == _SQLITE_CANTOPEN:
+        return StoreDamaged([f"--out: {str(path)!r} cannot be opened ({exc})"])
+    deletable = _header_is_tdsmc(path)
+    return StoreDamaged([f"{str(path)!r} is not a tdsmc study store, or is damaged ({exc}); "
+                         f"expected the {DB_NAME} that 'tdsmc study run' writes; "
+                         + _start_over(path, deletable)])  # fmt: skip
+
+
+def _guarded(method):
+    """Store methods: every SQLite failure becomes :func:`translate`'s exception."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except sqlite3.Error as exc:
+            raise translate(exc, self.path) from None
+
+    return wrapper
 
 #: per-joint metrics stored for every run: column ``{name}_{joint}``, joints from 1
 PER_JOINT = (
@@ -85,24 +192,70 @@ def _cell(v):
 
 
 class Store:
-    """One connection to ``DIR/study.db`` (use from one thread)."""
+    """One connection to ``DIR/study.db`` (use from one thread).
+
+    Opening checks, before anything is written, that the file is a tdsmc study store (or empty,
+    when ``create``): another program's SQLite database, random bytes or a damaged file raise
+    :class:`StoreDamaged` and are left as they are."""
 
     def __init__(self, directory, *, create: bool = True) -> None:
         self.dir = Path(directory)
         self.path = self.dir / DB_NAME
+        self.con = None
         if not create and not self.path.is_file():
             raise FileNotFoundError(2, f"no {DB_NAME}: not a study folder", str(self.dir))
-        if create:
-            self.dir.mkdir(parents=True, exist_ok=True)
-        self.con = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+        try:
+            if create:
+                self.dir.mkdir(parents=True, exist_ok=True)
+            self._open(create)
+        except sqlite3.Error as exc:
+            self.close()
+            raise translate(exc, self.path) from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, create: bool) -> None:
+        existed = self.path.is_file() and self.path.stat().st_size > 0
+        mode = "rwc" if create else "rw"
+        uri = "file:" + _uri_path(self.path) + f"?mode={mode}"
+        self.con = sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
+        if existed:  # read only, until we know it is ours
+            self._check_ours()
         self.con.execute("PRAGMA journal_mode=WAL")
         # NORMAL in WAL mode: a committed row survives any crash of the process (kill -9); only
         # a power loss can undo the last commits (never corrupting the file)
         self.con.execute("PRAGMA synchronous=NORMAL")
         self.con.execute("PRAGMA foreign_keys=ON")
 
+    def _check_ours(self) -> None:
+        """Raise :class:`StoreDamaged` unless the file is empty of tables or a tdsmc store whose
+        pages all read back (``PRAGMA quick_check``)."""
+        con = self.con
+        app = con.execute("PRAGMA application_id").fetchone()[0]
+        tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if app not in (0, APPLICATION_ID) or (tables and not _TABLES <= tables):
+            shown = ", ".join(sorted(tables)[:5]) or "none"
+            raise StoreDamaged([f"{str(self.path)!r} is an SQLite database of another program "
+                                f"(application id {app}, tables {shown}), not a tdsmc study "
+                                "store; " + _start_over(self.path, False)])  # fmt: skip
+        if tables:
+            cols = {r[1] for r in con.execute("PRAGMA table_info(study)")}
+            if not _STUDY_COLUMNS <= cols:
+                raise StoreDamaged([f"{str(self.path)!r} has a 'study' table without the columns "
+                                    "of a tdsmc study store; not a tdsmc study store; "
+                                    + _start_over(self.path, False)])  # fmt: skip
+        bad = [r[0] for r in con.execute("PRAGMA quick_check(5)")]
+        if bad != ["ok"]:
+            raise StoreDamaged([f"{str(self.path)!r} is a damaged tdsmc study store "
+                                f"({'; '.join(map(str, bad))}); "
+                                + _start_over(self.path, True)])  # fmt: skip
+
     def close(self) -> None:
-        self.con.close()
+        if self.con is not None:
+            with contextlib.suppress(sqlite3.Error):
+                self.con.close()
+            self.con = None
 
     def __enter__(self) -> Store:
         return self
@@ -111,6 +264,7 @@ class Store:
         self.close()
 
     # -------------------------------------------------------------------------- reading
+    @_guarded
     def info(self) -> dict | None:
         """The ``study`` row, or None if the store is empty."""
         try:
@@ -119,6 +273,8 @@ class Store:
                 "tdsmc_version, created_utc FROM study"
             ).fetchone()
         except sqlite3.OperationalError:
+            if self.con.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0]:
+                raise  # tables, but not ours: translated into StoreDamaged
             return None
         if row is None:
             return None
@@ -128,9 +284,11 @@ class Store:
         d["factor_paths"] = json.loads(d["factor_paths"])
         return d
 
+    @_guarded
     def done_ids(self) -> set[str]:
         return {r[0] for r in self.con.execute("SELECT run_id FROM results")}
 
+    @_guarded
     def planned(self) -> list[dict]:
         rows = self.con.execute(
             "SELECT run_id, condition, controller, seed, factors FROM planned ORDER BY run_id"
@@ -138,6 +296,7 @@ class Store:
         return [{"run_id": r[0], "condition": r[1], "controller": r[2], "seed": r[3],
                  "factors": json.loads(r[4])} for r in rows]  # fmt: skip
 
+    @_guarded
     def rows(self) -> tuple[list[str], list[tuple]]:
         """Every planned run joined with its result (``status`` "pending" without one):
         ``(columns, rows)``, ordered by run id."""
@@ -152,6 +311,7 @@ class Store:
                "ON r.run_id = p.run_id ORDER BY p.run_id")  # fmt: skip
         return cols + paths + metrics, self.con.execute(sql).fetchall()
 
+    @_guarded
     def result(self, run_id: str) -> dict | None:
         info = self.info()
         cols = ["status", "message", "t_stop"] + metric_columns(info["n_dof"])
@@ -161,6 +321,7 @@ class Store:
         return None if row is None else dict(zip(cols, row, strict=True))
 
     # -------------------------------------------------------------------------- writing
+    @_guarded
     def initialise(self, study, plan, version: str) -> None:
         """Create the tables and write the study row and every planned run, in one
         transaction (all or nothing)."""
@@ -171,6 +332,7 @@ class Store:
         con = self.con
         con.execute("BEGIN IMMEDIATE")
         try:
+            con.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             con.execute(
                 "CREATE TABLE study (id INTEGER PRIMARY KEY CHECK (id = 1), study_toml TEXT "
                 "NOT NULL, study_hash TEXT NOT NULL, base_scenario_toml TEXT NOT NULL, "
@@ -204,9 +366,11 @@ class Store:
             )  # fmt: skip
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            with contextlib.suppress(sqlite3.Error):  # a full disk may have rolled it back
+                con.execute("ROLLBACK")
             raise
 
+    @_guarded
     def insert_result(self, run_id: str, row: dict) -> bool:
         """Insert one result in its own transaction; False if the run already had one."""
         cols = ["run_id", *row, "finished_utc"]
@@ -218,11 +382,97 @@ class Store:
         )
         return cur.rowcount == 1
 
+    @_guarded
+    def count(self, status: str | None = None) -> int:
+        """The number of stored results (with ``status``, if given)."""
+        if status is None:
+            return self.con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+        sql = "SELECT COUNT(*) FROM results WHERE status = ?"
+        return self.con.execute(sql, (status,)).fetchone()[0]
+
+    @_guarded
+    def query(self, sql: str, params=()) -> list[tuple]:
+        """Rows of a read query (SQLite failures translated)."""
+        return self.con.execute(sql, params).fetchall()
+
+
+def _uri_path(p: Path) -> str:
+    from urllib.parse import quote
+
+    return quote(str(p.absolute()))
+
 
 def remove_store(directory) -> None:
-    """Delete ``DIR/study.db`` and its WAL files (``--restart``)."""
+    """Delete ``DIR/study.db`` and its WAL files (``--restart``), only if it is a tdsmc study
+    store (readable, or damaged with our application id): another program's database or any
+    other file is refused (:class:`StoreDamaged`), never deleted."""
     d = Path(directory)
+    p = d / DB_NAME
+    if os.path.lexists(p):
+        if p.is_symlink() or not p.is_file():
+            raise StoreDamaged([f"--out: {str(p)!r} is not a regular file; refusing to delete "
+                                "it (--restart deletes only a tdsmc study store)"])  # fmt: skip
+        if p.stat().st_size and not _header_is_tdsmc(p):
+            Store(d, create=False).close()  # raises StoreDamaged unless it is ours
     for suffix in ("", "-wal", "-shm"):
-        p = d / (DB_NAME + suffix)
-        if p.exists():
-            p.unlink()
+        q = d / (DB_NAME + suffix)
+        if os.path.lexists(q):
+            q.unlink()
+
+
+class StudyLock:
+    """An advisory lock (``flock``) on ``DIR/study.db.lock`` held while a study runs; the file
+    holds the holder's pid. ``acquire`` raises :class:`StudyLocked` at once if another process
+    holds it. The lock dies with its process (kill -9 included): a file left behind by a killed
+    process is taken over. The file is never deleted (deleting a lock file races with a
+    process that has just opened it)."""
+
+    def __init__(self, directory) -> None:
+        self.path = Path(directory) / LOCK_NAME
+        self.fd: int | None = None
+
+    def acquire(self) -> StudyLock:
+        import fcntl
+
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(self.path, flags, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = _read_pid(fd)
+            os.close(fd)
+            raise StudyLocked(self.path.parent, pid) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        self.fd = fd
+        with contextlib.suppress(OSError):  # a full disk: the lock holds, the pid is not shown
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        return self
+
+    def release(self) -> None:
+        if self.fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self.fd, 0)
+            os.close(self.fd)  # releases the flock
+            self.fd = None
+
+    def __enter__(self) -> StudyLock:
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _read_pid(fd: int) -> int | None:
+    """The pid written in a held lock file (it may be being written: retry briefly)."""
+    for _ in range(20):
+        try:
+            text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        except OSError:
+            return None
+        if text.isdigit():
+            return int(text)
+        time.sleep(0.01)
+    return None
