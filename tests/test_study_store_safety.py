@@ -322,3 +322,39 @@ def test_lock_is_released_on_every_exit(tmp_path):
         run_study(s, tmp_path / "st", workers=1, progress=False,
                   on_result=lambda *a: (_ for _ in ()).throw(RuntimeError("boom")))  # fmt: skip
     StudyLock(tmp_path / "st").acquire().release()
+
+
+# ------------------------------------------------------------------------------ study files
+
+BASE = '[study]\ncontrollers = ["proposed"]\n'
+
+
+@pytest.mark.parametrize("text, expected", [
+    (BASE + "[overrides]\nx = " + "[" * 5000 + "]" * 5000, "nested too deeply to parse"),
+    (BASE + "[overrides]\nx = " + "{a = " * 3000 + "1" + "}" * 3000, "nested too deeply to parse"),
+    (BASE + "[overrides]\nx = " + "[" * 100 + "]" * 100, "overrides.x"),
+    (BASE + '[[factor]]\npath = "time.duration_s"\ndistribution = "choice"\nvalues = '
+     + "[" * 60 + "1" + "]" * 60, "factor[0].values"),
+])  # fmt: skip
+def test_deeply_nested_study_file_clean_error(tmp_path, text, expected):
+    p = tmp_path / "deep.toml"
+    p.write_text(text)
+    r = runner.invoke(app, ["study", "run", str(p), "--out", str(tmp_path / "o"), "-q"])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and "RecursionError" not in r.output
+    assert f"{p}: " in r.output and expected in r.output, r.output
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("field, other", [("low", "high = 2.0"), ("high", "low = 0.5")])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_a_non_finite_factor_bound_is_blamed_on_itself(tmp_path, field, other, value):
+    from tdsmc.studies import StudyError, parse_study
+
+    text = (BASE + '[[factor]]\npath = "uncertainty.inertia_scale"\ndistribution = "uniform"\n'
+            f"{field} = {value}\n{other}\n")  # fmt: skip
+    with pytest.raises(StudyError) as ei:
+        parse_study(text)
+    lines = ei.value.problems
+    assert any(field in ln and value.lstrip("-") in ln for ln in lines), lines
+    assert not any((("high" if field == "low" else "low") + ":") in ln for ln in lines), lines

@@ -193,12 +193,12 @@ def run_study(study: Study | str | Path, out, *, workers: int | None = None,
     from ..io import study_dir_problems
 
     problems = study_dir_problems(out, "--out")
-    if problems:  # before creating the folder for its lock
-        if not isinstance(study, Study):
-            try:
-                load_study(study)
-            except StudyError as exc:
-                problems = [*exc.problems, *problems]
+    if not isinstance(study, Study):  # the file first: a bad one creates no folder
+        try:
+            study = load_study(study)
+        except StudyError as exc:
+            raise StudyError([*exc.problems, *problems], source=exc.source) from None
+    if problems:
         raise StudyError(problems)
     Path(out).mkdir(parents=True, exist_ok=True)
     with StudyLock(out):

@@ -39,7 +39,15 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..scenario import Scenario, ScenarioError, _did_you_mean, _Expect, _show, load_scenario
+from ..scenario import (
+    MAX_NESTING,
+    Scenario,
+    ScenarioError,
+    _did_you_mean,
+    _Expect,
+    _show,
+    load_scenario,
+)
 
 __all__ = [
     "Factor",
@@ -74,7 +82,7 @@ class _M(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
-_Num = Annotated[float, _Expect("a finite number")]
+_Num = Annotated[float, Field(allow_inf_nan=False), _Expect("a finite number")]
 
 
 class StudySection(_M):
@@ -288,6 +296,27 @@ def _factor_problems(i: int, f: Factor, mode: str) -> tuple[list[str], list[Any]
     return out, trial
 
 
+def _too_deep(data: Any) -> str | None:
+    """The dotted path of the first value nested deeper than :data:`MAX_NESTING` lists or
+    tables (iterative: no recursion, whatever the depth), or None."""
+    stack = [(data, "", 0)]
+    while stack:
+        node, where, depth = stack.pop()
+        if isinstance(node, (dict, list)):
+            if depth > MAX_NESTING:
+                return where or "(the file)"
+            items = node.items() if isinstance(node, dict) else enumerate(node)
+            for k, v in items:
+                if depth >= 3:  # name the key, not a path of 30 indices
+                    sub = where
+                elif isinstance(node, list):
+                    sub = f"{where}[{k}]"
+                else:
+                    sub = f"{where}.{k}" if where else str(k)
+                stack.append((v, sub, depth + 1))
+    return None
+
+
 def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     """``{"time": {"duration_s": 2.5}}`` (unquoted dotted keys in TOML) -> ``{"time.duration_s":
     2.5}``, so that an override sets one field, never a whole section."""
@@ -306,6 +335,14 @@ def parse_study(text: str, *, source: str | None = None, base_dir: Path | None =
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError([f"invalid TOML: {exc}"], source=source) from None
+    except RecursionError:  # as the scenario and parameter files
+        raise StudyError(["invalid TOML: arrays or inline tables nested too deeply to parse"],
+                         source=source) from None  # fmt: skip
+    deep = _too_deep(data)
+    if deep:
+        raise StudyError([f"{deep}: lists or tables nested more than {MAX_NESTING} levels deep; "
+                          "expected a value, a list of values or a table of them"],
+                         source=source)  # fmt: skip
     try:
         spec = StudyFile.model_validate(data)
     except ValidationError as exc:
