@@ -213,7 +213,8 @@ def link_problems(path, option: str = "--out") -> list[str]:
         except OSError:  # pragma: no cover - raced away
             target = "?"
         if not os.path.exists(cur):
-            return [f"{option}: {raw!r}: {str(cur)!r} is a symbolic link to {target!r}, which does "
+            where = f"{raw!r}: " if str(cur) != raw else ""
+            return [f"{option}: {where}{str(cur)!r} is a symbolic link to {target!r}, which does "
                     "not exist; refusing to follow it (that would create its target); expected "
                     "a path of real folders, or the link's target made first"]  # fmt: skip
         if i == len(parts) - 1:
