@@ -358,7 +358,7 @@ def test_progress_when_piped_says_what_is_happening(tmp_path, monkeypatch):
     import tdsmc.report.progress
 
     sc = str(_short(tmp_path))
-    monkeypatch.setattr(tdsmc.report.progress, "kernels_cached", lambda: False)  # a cold start
+    monkeypatch.setattr(tdsmc.report.progress, "kernels_cached", lambda *a: False)  # a cold start
     r = runner.invoke(app, ["simulate", "-c", "ctc", "-s", sc, "-o", str(tmp_path / "a")])
     assert r.exit_code == 0, r.output
     lines = [ln for ln in r.stderr.splitlines() if ln.startswith("tdsmc: ")]

@@ -319,8 +319,10 @@ def simulate(
         _bad_input(problems)
     run_dir = RunDir(out, command="simulate", seed=sc.seed)
     with _make_progress(not quiet) as prog:
-        task = prog.add_task(_simulating_text(f"{ctrl.name} on the {plant.value} plant"), total=1)
+        task = prog.add_task(_simulating_text(f"{ctrl.name} on the {plant.value} plant",
+                                              plant.value), total=1)  # fmt: skip
         res = _simulate(sc, ctrl, plant=plant.value)
+        _mark_compiled(plant.value)
         prog.advance(task)
         prog.update(task, description="simulated")
         wtask = prog.add_task("writing", total=1)
@@ -386,10 +388,16 @@ def _command_line() -> str:
     return shlex.join(sys.argv)
 
 
-def _simulating_text(what: str) -> str:
+def _mark_compiled(plant: str) -> None:
+    from .report.progress import mark_kernels_compiled
+
+    mark_kernels_compiled(plant)
+
+
+def _simulating_text(what: str, plant: str = "closed-form") -> str:
     from .report.progress import kernels_cached
 
-    if kernels_cached():
+    if kernels_cached(plant):
         return f"simulating {what}"
     return f"compiling kernels (first run, 10-30 s), then simulating {what}"
 

@@ -200,7 +200,7 @@ def _vec(item: Any, *, length: int | None = None, min_length: int = 1, what: str
     ]
 
 
-def _one_or_per_joint(*, integer: bool = False, text: str):
+def _one_or_per_joint(*, integer: bool = False, text: str, le: float | None = None):
     """One value for every joint or a list of one per joint (a list's length is checked against
     the robot's joints with the other :data:`PER_JOINT_FIELDS`). Each value: a finite number
     >= 0 (an integer accepted), or with ``integer`` an integer that is 0 or >= 2 and < 2**53
@@ -211,7 +211,7 @@ def _one_or_per_joint(*, integer: bool = False, text: str):
             return False
         if integer:
             return isinstance(x, int) and (x == 0 or 2 <= x < 2**53)
-        return isinstance(x, (int, float)) and math.isfinite(x) and x >= 0
+        return isinstance(x, (int, float)) and math.isfinite(x) and 0 <= x <= (le or math.inf)
 
     def check(v: Any) -> Any:
         conv = int if integer else float
@@ -440,7 +440,7 @@ class DisturbanceSection(_Model):
         _Expect(f"a list of tables with keys {_TERM_KEYS}"),
     ] = Field(default_factory=_paper_disturbance)
     random_std_nm: _one_or_per_joint(
-        text="a number >= 0 (N·m) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e9 (N·m) or a list of one per joint", le=1e9) = 0.0  # fmt: skip
     random_bandwidth_hz: Pos = 5.0
 
 
@@ -467,9 +467,9 @@ class SensorsSection(_Model):
         integer=True, text="0 (ideal) or an integer >= 2 and < 2**53 (counts per revolution), "
         "or a list of one per joint") = 0  # fmt: skip
     position_noise_std_rad: _one_or_per_joint(
-        text="a number >= 0 (rad) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e3 (rad) or a list of one per joint", le=1e3) = 0.0  # fmt: skip
     velocity_noise_std_rad_s: _one_or_per_joint(
-        text="a number >= 0 (rad/s) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e6 (rad/s) or a list of one per joint", le=1e6) = 0.0  # fmt: skip
     velocity_source: Annotated[
         Literal["measured", "finite_difference"], _Expect("'measured' or 'finite_difference'")
     ] = "measured"
@@ -539,7 +539,7 @@ class UncertaintySection(_Model):
 class LimitsSection(_Model):
     """``[limits]``: symmetric actuator saturation, ``-tau_max <= tau <= tau_max`` (N·m)."""
 
-    tau_max: _vec(Pos, what="one per joint") = (35.0, 55.0, 30.0)
+    tau_max: _vec(_num(gt=0, le=1e9), what="one per joint") = (35.0, 55.0, 30.0)  # 1e9: drawable
 
 
 class InitialSection(_Model):

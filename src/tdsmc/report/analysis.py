@@ -48,6 +48,18 @@ def _simulating_text(plant: str, cold: bool) -> str:
     return what
 
 
+def _progress_cached(plant: str) -> bool:
+    from .progress import kernels_cached
+
+    return kernels_cached(plant)
+
+
+def _progress_mark(plant: str) -> None:
+    from .progress import mark_kernels_compiled
+
+    mark_kernels_compiled(plant)
+
+
 def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     """All (plant, controller) runs: one ``tdsmc.sim.simulate_many`` batch per plant (threads;
     results identical to ``simulate``), or ``simulate`` one by one if it is missing."""
@@ -56,7 +68,7 @@ def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
     many = getattr(_sim, "simulate_many", None)
     out = {}
     for p in plants:
-        prog.update(task, description=_simulating_text(p, cold))
+        prog.update(task, description=_simulating_text(p, cold and not _progress_cached(p)))
         if many is not None:
             results = many(
                 [{"scenario": scenario, "controller": c, "plant": p} for c in controllers]
@@ -72,6 +84,7 @@ def _simulate_all(scenario, controllers, plants, prog, task, cold=False):
             for c in controllers:
                 out[(p, c)] = _sim.simulate(scenario, c, plant=p)
                 prog.advance(task)
+        _progress_mark(p)
     prog.update(task, description="simulations done")
     return out
 

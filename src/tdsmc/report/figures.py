@@ -64,8 +64,12 @@ def overview_figure(res):
         ax.legend(fontsize=8, loc="upper right")
         ax = axes[1, i]
         ax.plot(res.t, res.tau_applied[:, i], lw=0.6, label=f"applied τ{i + 1}")
-        ax.axhline(tau_max[i], color="k", ls=":", lw=0.8, label=f"±τ_max = ±{tau_max[i]:g} N·m")
-        ax.axhline(-tau_max[i], color="k", ls=":", lw=0.8)
+        if _limit_on_scale(tau_max[i], res.tau_applied[:, i]):
+            ax.axhline(tau_max[i], color="k", ls=":", lw=0.8,
+                       label=f"±τ_max = ±{tau_max[i]:g} N·m")  # fmt: skip
+            ax.axhline(-tau_max[i], color="k", ls=":", lw=0.8)
+        else:  # drawn, the limit would flatten the torque to a line (or overflow the axis)
+            ax.plot([], [], " ", label=f"±τ_max = ±{tau_max[i]:g} N·m (off scale)")
         ax.set_title(f"joint {i + 1}: applied torque")
         ax.set_ylabel(f"τ{i + 1} (N·m)")
         ax.set_xlabel("t (s)")
@@ -80,6 +84,21 @@ def overview_figure(res):
 
 
 # ------------------------------------------------------------------------------ small helpers
+
+#: a limit line is drawn when it is at most this many times the largest value plotted
+LIMIT_SCALE = 50.0
+
+
+def _limit_on_scale(limit: float, y) -> bool:
+    """Whether a horizontal limit line at ``±limit`` fits the plot of ``y`` readably (within
+    :data:`LIMIT_SCALE` times its largest finite magnitude; always for an all-zero signal
+    with a limit below 1e6)."""
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    peak = float(np.max(np.abs(y))) if y.size else 0.0
+    if not math.isfinite(limit):
+        return False
+    return limit <= LIMIT_SCALE * peak if peak > 0 else limit <= 1e6
 
 
 def decimate_minmax(t, y, max_points: int = MAX_POINTS):

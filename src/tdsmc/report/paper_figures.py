@@ -35,6 +35,19 @@ from .paper import PAPER_RMSE, REMARK1_Y0, ZOOM_S  # noqa: E402
 from .text import _finite, _sci  # noqa: E402
 
 
+def _xlim(ax, lo, hi) -> None:
+    """``ax.set_xlim(lo, hi)``, and for an empty span (a run no longer than the zoom window, a
+    window of one sample) a small span around ``lo`` with a note instead of matplotlib's
+    "identical low and high xlims" warning."""
+    lo, hi = float(lo), float(hi)
+    if hi > lo:
+        ax.set_xlim(lo, hi)
+        return
+    half = max(abs(lo) * 1e-3, 1e-6)
+    ax.set_xlim(lo - half, lo + half)
+    ax.text(0.5, 0.5, f"no time span here: {lo:g} s to {hi:g} s", transform=ax.transAxes,
+            ha="center", va="center", fontsize=9, color="0.4")  # fmt: skip
+
 def fig_remark1(r1):
     """Figure 1: MT1-MT3 from several initial states, bounds as vertical lines."""
     fig, axes = plt.subplots(2, 2, figsize=(13.5, 8.6), layout="constrained")
@@ -119,7 +132,7 @@ def fig_gamma(ctx: ReproductionData):
         )  # fmt: skip
         ax.set_xscale("log")
         t_first = float(res.t[tpos][0]) if tpos.any() else 1e-3
-        ax.set_xlim(t_first, float(res.t[-1]))
+        _xlim(ax, t_first, float(res.t[-1]))
         ax.axvspan(max(lo, t_first), hi, color="gold", alpha=0.35, lw=0, label="zoom window")
         ax.set_title(
             f"joint {i + 1}: γ{i + 1}, whole run (log time axis; zoom window in yellow)",
@@ -132,7 +145,7 @@ def fig_gamma(ctx: ReproductionData):
         ax.plot(res.t[m], g[m, i], color=COLORS["proposed"], lw=1.2, marker=".", ms=2)
         vis = [(a, b) for a, b in sat_iv if b >= lo and a <= hi]
         _shade(ax, vis, label=f"|τ_cmd,{i + 1}| > τ_max,{i + 1}")
-        ax.set_xlim(lo, hi)
+        _xlim(ax, lo, hi)
         ax.set_title(f"joint {i + 1}: zoom {lo:.3f}-{hi:.3f} s (where γ ≠ 0)")
         ax.set_ylabel(f"γ{i + 1} (rad/s)")
         if vis:
@@ -141,7 +154,7 @@ def fig_gamma(ctx: ReproductionData):
         ax.semilogy(res.t[m], np.maximum(np.abs(g[m, i]), 1e-16), color=COLORS["proposed"], lw=1.0)
         ax.axhline(info["threshold"], color="k", ls="--", lw=0.9)
         ax.axhline(info["residual"][i], color="0.4", ls=":", lw=0.9)
-        ax.set_xlim(lo, hi)
+        _xlim(ax, lo, hi)
         ax.set_ylim(
             bottom=max(1e-12, 0.1 * min(info["residual"]) if min(info["residual"]) > 0 else 1e-12)
         )
@@ -244,7 +257,7 @@ def fig_joints(ctx: ReproductionData):
         _line(axes[0, i], ref.t, ref.q[:, i], color="k", ls="--", lw=1.2)
         m = ref.t <= tz
         axes[1, i].plot(ref.t[m], ref.q[m, i], "k--", lw=1.4)
-        axes[1, i].set_xlim(0, tz)
+        _xlim(axes[1, i], 0, tz)
         axes[0, i].set_title(f"joint {i + 1}: q{i + 1}, whole run")
         axes[1, i].set_title(f"joint {i + 1}: zoom 0-{tz:g} s")
         for ax in axes[:, i]:
@@ -287,13 +300,13 @@ def fig_errors(ctx: ReproductionData):
             ss_vals.append(ae[r.t >= max(tz, w0)])
         axes[0, i].set_title(f"joint {i + 1}: e{i + 1} = q{i + 1} − q_d{i + 1}, whole run")
         axes[1, i].set_title(f"joint {i + 1}: zoom 0-{tz:g} s (the paper's convergence view)")
-        axes[1, i].set_xlim(0, tz)
+        _xlim(axes[1, i], 0, tz)
         axes[2, i].axhline(tol, color="k", ls="--", lw=1.0)
         axes[2, i].set_title(
             f"joint {i + 1}: |e| 0-{tc_end:g} s; -- tolerance {tol:g} rad, ··· convergence time",
             fontsize=10,
         )
-        axes[2, i].set_xlim(0, tc_end)
+        _xlim(axes[2, i], 0, tc_end)
         axes[2, i].set_ylim(bottom=_log_floor(ss_vals))
         axes[3, i].set_yscale("log")
         axes[3, i].set_title(
@@ -301,7 +314,7 @@ def fig_errors(ctx: ReproductionData):
             f"{(T - tz) / ENVELOPE_BUCKETS * 1e3:.0f} ms bucket, band: min-max",
             fontsize=10,
         )
-        axes[3, i].set_xlim(tz, T)
+        _xlim(axes[3, i], tz, T)
         axes[3, i].set_ylim(bottom=_log_floor(ss_vals))
         if w0 > tz:
             axes[3, i].axvspan(tz, w0, color="0.6", alpha=0.2, lw=0)
@@ -475,7 +488,7 @@ def fig_torques(ctx: ReproductionData):
             _envelope(ax, r.t, r.tau_applied[:, i], col, alpha=0.55, upper=False, lw=0.9)
             ax.lines[-1].set_label(LABELS[c])
             ax.set_ylim(-1.15 * tau_max[i], 1.15 * tau_max[i])
-            ax.set_xlim(0.0, T)
+            _xlim(ax, 0.0, T)
             ax.set_title(
                 f"joint {i + 1}, {LABELS[c]}: applied τ{i + 1}, whole run"
                 + (f" (band: min-max per {bucket_ms:.0f} ms)" if k == 0 else ""),
@@ -494,7 +507,7 @@ def fig_torques(ctx: ReproductionData):
             n_off, peak = _clipped_commanded(ax, tz, cmd, ylim_zoom, col)
             sat = np.abs(cmd) > tau_max[i]
             _saturation_strip(ax, tz, sat, sc.time.sample_time_s, "0.35")
-            ax.set_xlim(lo, hi)
+            _xlim(ax, lo, hi)
             ax.set_ylim(-ylim_zoom, ylim_zoom)
             share = float(sat.mean()) if sat.size else 0.0
             note = f"saturated {100 * share:.0f} % of samples"
@@ -528,7 +541,7 @@ def fig_torques(ctx: ReproductionData):
                 for j, c in enumerate(group)
             )
             ax.set_title(f"joint {i + 1}: steady state {ss[0]:g}-{ss[1]:g} s, {names}", fontsize=9)
-            ax.set_xlim(ss[0], ss[1])
+            _xlim(ax, ss[0], ss[1])
             ax.legend(fontsize=7.5, loc="upper right")
         if ctx.data.get("torque_info", {}).get("saturation_union", [[]] * n)[i] == []:
             for k in range(nc):

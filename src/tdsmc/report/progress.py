@@ -72,9 +72,7 @@ class _PlainProgress:
         return False
 
 
-def kernels_cached() -> bool:
-    """Whether numba's cache for this source tree holds compiled kernels (a cold start compiles
-    them: 10-30 s, with no output of its own, so the progress says so)."""
+def _kernel_dir() -> Path:
     import os
 
     d = os.environ.get("NUMBA_CACHE_DIR")
@@ -82,7 +80,32 @@ def kernels_cached() -> bool:
         from .._jit import cache_dir
 
         d = cache_dir()
-    return any(Path(d).rglob("*.nbi"))
+    return Path(d)
+
+
+def _loop_marker(plant: str) -> Path:
+    return _kernel_dir() / f"tdsmc-loop-{plant}.compiled"
+
+
+def kernels_cached(plant: str = "closed-form") -> bool:
+    """Whether the closed loop on ``plant`` has already run to its end from numba's cache for
+    this source tree (a cold start compiles its kernels: 10-30 s with no output of their own,
+    so the progress says so). Cached kernels alone do not say it: the pre-flight checks that
+    come first compile and cache some (the reference, the mass matrix), not the loop's, so a
+    marker is written after a first complete run (:func:`mark_kernels_compiled`)."""
+    d = _kernel_dir()
+    return _loop_marker(plant).is_file() and any(d.rglob("*.nbi"))
+
+
+def mark_kernels_compiled(plant: str = "closed-form") -> None:
+    """Record that the closed loop on ``plant`` has been compiled into the cache (best effort:
+    a cache folder that cannot be written only means the next run says "compiling" again)."""
+    try:
+        m = _loop_marker(plant)
+        m.parent.mkdir(parents=True, exist_ok=True)
+        m.touch()
+    except OSError:
+        pass
 
 
 def make_progress(enabled: bool):

@@ -694,7 +694,7 @@ def reproduce(
     final = run_dir.final
     ctx = ReproductionData(scenario=scenario, plants=plants, controllers=tuple(PAPER_CONTROLLERS))
     ctx.primary = "closed-form" if "closed-form" in plants else plants[0]
-    cold = not _progress.kernels_cached()
+    cold = not all(_progress.kernels_cached(p) for p in plants)
 
     with _progress.make_progress(progress) as prog, run_dir as rd:
         out = rd.path  # the staging folder, swapped into place when the run is complete
