@@ -178,7 +178,7 @@ def test_toml_round_trip_modified():
             "robot.elbow": 1,
             "reference.phase_rad": [0.1, -0.0, 1e-300],
             "disturbance.terms": [],
-            "limits.tau_max": [1e-5, 1e16, 3],
+            "limits.tau_max": [1e-5, 1e9, 3],  # 1e9 N·m: the largest drawable limit
         }
     )
     assert Scenario.from_toml(s.to_toml()) == s
@@ -198,7 +198,7 @@ text = st.text(st.characters(exclude_categories=("Cs",)), max_size=30)
     seed=st.integers(0, 2**63 - 1),
     offset=st.lists(finite, min_size=3, max_size=3),
     viscous=st.lists(nonneg, min_size=3, max_size=3),
-    tau_max=st.lists(pos, min_size=3, max_size=3),
+    tau_max=st.lists(pos.filter(lambda x: x <= 1e9), min_size=3, max_size=3),
     terms=st.lists(
         st.fixed_dictionaries(
             {
@@ -435,7 +435,8 @@ def test_file_errors_are_prefixed_with_the_source(tmp_path):
     p = _write(tmp_path, "[limits]\ntau_max = [35.0, -55.0, 30.0]\n")
     with pytest.raises(ScenarioError) as info:
         load_scenario(p)
-    assert str(info.value) == f"{p}: limits.tau_max.1: got -55.0; expected a number > 0"
+    assert str(info.value) == (f"{p}: limits.tau_max.1: got -55.0; expected a number > 0 and "
+                               "<= 1000000000")
     assert info.value.source == str(p)
 
 
