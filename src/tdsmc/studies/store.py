@@ -134,6 +134,10 @@ def _guarded(method):
             return method(self, *args, **kwargs)
         except sqlite3.Error as exc:
             raise translate(exc, self.path) from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:  # damaged text or JSON cells
+            raise StoreDamaged([f"{str(self.path)!r} is a damaged tdsmc study store "
+                                f"({type(exc).__name__}: {exc}); "
+                                + _start_over(self.path, _header_is_tdsmc(self.path))]) from None  # fmt: skip
 
     return wrapper
 
@@ -211,6 +215,11 @@ class Store:
         except sqlite3.Error as exc:
             self.close()
             raise translate(exc, self.path) from None
+        except UnicodeDecodeError as exc:  # a damaged schema
+            self.close()
+            raise StoreDamaged([f"{str(self.path)!r} is not a tdsmc study store, or is damaged "
+                                f"({exc}); " + _start_over(self.path, _header_is_tdsmc(self.path))]
+                               ) from None  # fmt: skip
         except BaseException:
             self.close()
             raise
@@ -222,6 +231,8 @@ class Store:
         self.con = sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
         if existed:  # read only, until we know it is ours
             self._check_ours()
+        elif not create:  # an empty file, read: it holds no study (info() says so); no write
+            return
         self.con.execute("PRAGMA journal_mode=WAL")
         # NORMAL in WAL mode: a committed row survives any crash of the process (kill -9); only
         # a power loss can undo the last commits (never corrupting the file)
@@ -231,6 +242,12 @@ class Store:
     def _check_ours(self) -> None:
         """Raise :class:`StoreDamaged` unless the file is empty of tables or a tdsmc store whose
         pages all read back (``PRAGMA quick_check``)."""
+        with open(self.path, "rb") as f:  # SQLite takes a file too short for a header as empty
+            head = f.read(100)
+        if len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
+            raise StoreDamaged([f"{str(self.path)!r} is not a tdsmc study store, or is damaged "
+                                "(not an SQLite database); expected the study.db that 'tdsmc "
+                                "study run' writes; " + _start_over(self.path, False)])  # fmt: skip
         con = self.con
         app = con.execute("PRAGMA application_id").fetchone()[0]
         tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -282,6 +299,20 @@ class Store:
                 "tdsmc_version", "created_utc")  # fmt: skip
         d = dict(zip(keys, row, strict=True))
         d["factor_paths"] = json.loads(d["factor_paths"])
+        import tomllib
+
+        try:
+            tomllib.loads(d["study_toml"])
+            tomllib.loads(d["base_scenario_toml"])
+            ok = (isinstance(d["n_dof"], int) and d["n_dof"] > 0
+                  and isinstance(d["factor_paths"], list)
+                  and all(isinstance(p, str) for p in d["factor_paths"]))  # fmt: skip
+        except (tomllib.TOMLDecodeError, TypeError, RecursionError):
+            ok = False
+        if not ok:
+            raise StoreDamaged([f"{str(self.path)!r} is a damaged tdsmc study store (its study "
+                                "row does not read back); "
+                                + _start_over(self.path, _header_is_tdsmc(self.path))])  # fmt: skip
         return d
 
     @_guarded
