@@ -24,7 +24,7 @@ from tdsmc.scenario import Scenario
 def _blowing_up(robot: str) -> Scenario:
     base = Scenario() if robot == "fara_at2" else Scenario.for_robot(robot)
     return base.with_overrides({"time.duration_s": 0.3, "metrics.rmse_window_s": [0.0, 0.3],
-                                "limits.tau_max": [1e30] * base.n_dof})  # fmt: skip
+                                "limits.tau_max": [1e9] * base.n_dof})  # fmt: skip (the largest limit)
 
 
 # absurd gains with no saturation: the discrete loop is unstable from the first sample

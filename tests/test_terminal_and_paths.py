@@ -151,12 +151,14 @@ def test_ctrl_c_exits_130_with_one_message(tmp_path, command):
     sc = tmp_path / "long.toml"
     sc.write_text("[time]\nduration_s = 60.0\nsubsteps = 40\n")
     st = tmp_path / "s.toml"
-    st.write_text(STUDY.replace("0.2", "20.0").replace("samples = 1", "samples = 4"))
+    st.write_text(STUDY.replace("0.2", "60.0").replace("samples = 1", "samples = 4")
+                  + '"time.substeps" = 40\n')  # each run some seconds: SIGINT lands mid-study
     out = tmp_path / "out"
     args = {"simulate": ["simulate", "-s", str(sc), "--out", str(out)],
             "reproduce": ["reproduce", "-s", str(sc), "--out", str(out), "--plant", "closed-form"],
             "tune": ["tune", "-c", "pdg", "-n", "50", "-s", str(sc), "--out", str(out)],
-            "study run": ["study", "run", str(st), "--out", str(out)]}[command]  # fmt: skip
+            "study run": ["study", "run", str(st), "--out", str(out), "--workers", "1"]
+            }[command]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "tdsmc", *args], env=_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
