@@ -463,7 +463,10 @@ class StudyLock:
         self.fd: int | None = None
 
     def acquire(self) -> StudyLock:
-        import fcntl
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX (Windows): no lock is taken
+            return self
 
         flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
         fd = os.open(self.path, flags, 0o644)
