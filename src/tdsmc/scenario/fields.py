@@ -122,7 +122,7 @@ def _vec(item: Any, *, length: int | None = None, min_length: int = 1, what: str
     ]
 
 
-def _one_or_per_joint(*, integer: bool = False, text: str):
+def _one_or_per_joint(*, integer: bool = False, text: str, le: float | None = None):
     """One value for every joint or a list of one per joint (a list's length is checked against
     the robot's joints with the other :data:`PER_JOINT_FIELDS`). Each value: a finite number
     >= 0 (an integer accepted), or with ``integer`` an integer that is 0 or >= 2 and < 2**53
@@ -133,7 +133,7 @@ def _one_or_per_joint(*, integer: bool = False, text: str):
             return False
         if integer:
             return isinstance(x, int) and (x == 0 or 2 <= x < 2**53)
-        return isinstance(x, (int, float)) and math.isfinite(x) and x >= 0
+        return isinstance(x, (int, float)) and math.isfinite(x) and 0 <= x <= (le or math.inf)
 
     def check(v: Any) -> Any:
         conv = int if integer else float

@@ -181,7 +181,7 @@ class DisturbanceSection(_Model):
         _Expect(f"a list of tables with keys {_TERM_KEYS}"),
     ] = Field(default_factory=_paper_disturbance)
     random_std_nm: _one_or_per_joint(
-        text="a number >= 0 (N·m) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e9 (N·m) or a list of one per joint", le=1e9) = 0.0  # fmt: skip
     random_bandwidth_hz: Pos = 5.0
 
 
@@ -208,9 +208,9 @@ class SensorsSection(_Model):
         integer=True, text="0 (ideal) or an integer >= 2 and < 2**53 (counts per revolution), "
         "or a list of one per joint") = 0  # fmt: skip
     position_noise_std_rad: _one_or_per_joint(
-        text="a number >= 0 (rad) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e3 (rad) or a list of one per joint", le=1e3) = 0.0  # fmt: skip
     velocity_noise_std_rad_s: _one_or_per_joint(
-        text="a number >= 0 (rad/s) or a list of one per joint") = 0.0  # fmt: skip
+        text="a number in 0..1e6 (rad/s) or a list of one per joint", le=1e6) = 0.0  # fmt: skip
     velocity_source: Annotated[
         Literal["measured", "finite_difference"], _Expect("'measured' or 'finite_difference'")
     ] = "measured"
@@ -280,7 +280,7 @@ class UncertaintySection(_Model):
 class LimitsSection(_Model):
     """``[limits]``: symmetric actuator saturation, ``-tau_max <= tau <= tau_max`` (N·m)."""
 
-    tau_max: _vec(Pos, what="one per joint") = s4.TAU_MAX
+    tau_max: _vec(_num(gt=0, le=1e9), what="one per joint") = s4.TAU_MAX  # 1e9: drawable
 
 
 class InitialSection(_Model):
