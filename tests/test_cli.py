@@ -16,7 +16,7 @@ from tdsmc.cli import app
 from tdsmc.io import loads_strict, verify_run_dir
 
 runner = CliRunner()
-COMMANDS = ("simulate", "reproduce", "bounds", "export", "check")
+COMMANDS = ("simulate", "animate", "reproduce", "bounds", "export", "check")
 
 
 def _short(tmp_path, name="short.toml", **overrides):
@@ -71,9 +71,12 @@ def test_simulate_writes_the_files_it_names(tmp_path):
     )
     assert r.exit_code == 0, r.output
     written = sorted(p.name for p in out.iterdir())
+    from tdsmc.report.animation import ffmpeg_path
+
     assert written == sorted(
-        ["result.npz", "metrics.json", "overview.png", "scenario.toml", "run.json", "manifest.json"]
-    )
+        ["result.npz", "metrics.json", "overview.png", "scenario.toml", "run.json", "manifest.json",
+         "arm.gif", "report.html"] + (["arm.mp4"] if ffmpeg_path() else [])
+    )  # fmt: skip
     line = next(ln for ln in r.output.splitlines() if ln.startswith("wrote"))
     assert sorted(re.split(r",\s*", line.split(": ", 1)[1])) == written
     for f in written:

@@ -204,10 +204,18 @@ def simulate(
     out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
                            "replaced, one holding other files is refused)."),  # fmt: skip
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+    animation: bool = typer.Option(
+        True,
+        "--animation/--no-animation",
+        help="Also write the arm animated (arm.gif, arm.mp4 when ffmpeg is found) and "
+        "report.html (the animation with play/pause and a time slider, and the overview).",
+        show_default=False,
+    ),
 ) -> None:
     """Run one closed-loop simulation and write result.npz, metrics.json, overview.png,
-    scenario.toml (the scenario as run, overrides included), run.json (versions, seed) and
-    manifest.json to OUT.
+    scenario.toml (the scenario as run, overrides included), run.json (versions, seed), the
+    arm animated (arm.gif; arm.mp4 when ffmpeg is on the PATH), report.html (the animation
+    and the overview in one self-contained page) and manifest.json to OUT.
 
     Exits 1 if the run failed or diverged (its outputs are still written)."""
     from . import controllers as C
@@ -288,6 +296,8 @@ def simulate(
                 },  # fmt: skip
             )
             save_figure(overview_figure(res), rd.path / "overview.png")
+            if animation is not False and len(res.t):
+                _animate_into(rd.path, res, sc, prog, overview=rd.path / "overview.png")
             files = sorted(p.name for p in rd.path.iterdir()) + ["manifest.json"]
         prog.advance(wtask)
         prog.update(wtask, description="written")
@@ -305,6 +315,139 @@ def simulate(
             err=True,
         )
         raise typer.Exit(code=EXIT_RUN_FAILED)
+
+
+class Renderer(str, Enum):
+    auto = "auto"
+    drawn = "drawn"
+    mujoco = "mujoco"
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in str(text).lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size: got {text!r}; expected WIDTHxHEIGHT in pixels, e.g. 640x480") from None
+    if not (160 <= w <= 3840 and 120 <= h <= 2160):
+        raise ValueError(f"--size: got {text!r}; expected 160x120 to 3840x2160 pixels")
+    return w, h
+
+
+@app.command(short_help="The arm of a 'tdsmc simulate' run, animated (GIF, MP4, HTML).")
+@_guard
+def animate(
+    run_dir: str = typer.Argument(..., metavar="RUN_DIR", help="A folder written by 'tdsmc simulate'."),
+    out: str = _out_option(None, "Output folder (default: RUN_DIR-animation beside RUN_DIR; a "
+                           "folder holding an earlier run is replaced, one holding other files "
+                           "is refused)."),  # fmt: skip
+    fps: float = typer.Option(20.0, "--fps", metavar="N", help="Frames per second of simulated "
+                              "time (at most 500 frames: a longer run gets fewer)."),  # fmt: skip
+    size: str = typer.Option("640x480", "--size", metavar="WxH", help="Frame size in pixels."),
+    renderer: Renderer = typer.Option(
+        Renderer.auto, "--renderer", metavar="NAME",
+        help="auto (MuJoCo when it can render off-screen: MUJOCO_GL=egl or osmesa; else "
+        "drawn), drawn (Pillow) or mujoco.",
+    ),  # fmt: skip
+    mp4: bool = typer.Option(True, "--mp4/--no-mp4", help="Also arm.mp4 when ffmpeg is on the PATH.",
+                             show_default=False),  # fmt: skip
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+) -> None:
+    """Animate the arm of the run in RUN_DIR (its result.npz and scenario.toml): the kinematic
+    chain through the robot's joint frames (forward kinematics of the run's q), the reference
+    path and the end effector's trace, the joints red while |tau_cmd| > tau_max, the time.
+    Writes arm.gif, arm.mp4 (when ffmpeg is on the PATH), report.html (play/pause and a time
+    slider, self-contained), animation.json and manifest.json to OUT."""
+    from .io import RunDir, atomic_write_json, output_dir_problems
+    from .report import _make_progress
+    from .report.animation import MAX_FRAMES, AnimationError, mujoco_render_status
+    from .result import Result
+    from .scenario import load_scenario
+
+    problems: list[str] = []
+    src = Path(run_dir)
+    res = sc = None
+    if not (src / "result.npz").is_file():
+        problems.append(f"RUN_DIR: got {run_dir!r}; expected a folder written by 'tdsmc simulate' "
+                        "(with result.npz)")  # fmt: skip
+    else:
+        res = _collect(problems, Result.load, src / "result.npz")
+        if (src / "scenario.toml").is_file():
+            sc = _collect(problems, load_scenario, str(src / "scenario.toml"))
+        elif res is not None:
+            sc = _collect(problems, lambda: res.scenario)
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 1000):
+        problems.append(f"--fps: got {fps!r}; expected a number > 0 and <= 1000")
+    wh = _collect(problems, _parse_size, size)
+    if renderer == Renderer.mujoco:
+        can, why = mujoco_render_status()
+        if not can:
+            problems.append(f"--renderer: got 'mujoco', but {why}; expected auto or drawn here")
+    out = out if isinstance(out, str) else str(src.resolve().parent / f"{src.resolve().name}-animation")
+    problems += output_dir_problems(out, "--out")
+    if res is not None and not len(res.t):
+        problems.append(f"RUN_DIR: {run_dir}/result.npz has no samples; nothing to animate")
+    if problems:
+        _bad_input(problems)
+    run = RunDir(out, command="animate", seed=sc.seed)
+    with _make_progress(not quiet) as prog, run as rd:
+        try:
+            anim = _animate_into(
+                rd.path, res, sc, prog, fps=fps, size=wh, renderer=renderer.value, mp4=mp4,
+                provenance=f"tdsmc {_version()}; animated from {src.resolve()} (result.npz, "
+                "scenario.toml) by: " + _command_line() + ".",
+            )  # fmt: skip
+        except AnimationError as e:
+            _fail(str(e))
+        atomic_write_json(rd.path / "animation.json", {
+            "source": str(src.resolve()), "controller": res.controller, "plant": res.plant,
+            "status": res.status, "renderer": anim.renderer, "note": anim.note, "fps": anim.fps,
+            "frames": len(anim.frames), "max_frames": MAX_FRAMES, "size": list(wh),
+            "t_first_s": anim.t[0], "t_last_s": anim.t[-1],
+            "files": sorted(p.name for p in anim.files.values()),
+        })  # fmt: skip
+        files = sorted(p.name for p in rd.path.iterdir()) + ["manifest.json"]
+    typer.echo(f"{anim.note} {len(anim.frames)} frames at {anim.fps:g} fps of simulated time.")
+    if "mp4" not in anim.files and mp4:
+        typer.echo("no arm.mp4: ffmpeg is not on the PATH")
+    _say_written(run.final, files)
+
+
+def _frame_progress(prog, what: str, n: int):
+    """A progress task for drawing ``n`` frames, updated about ten times (a pipe or a log gets
+    one line per update)."""
+    task = prog.add_task(what, total=n)
+    every = max(1, n // 10)
+
+    def update(k: int, n: int) -> None:
+        if k % every == 0 or k == n:
+            prog.update(task, completed=k)
+
+    return update
+
+
+def _animate_into(out: Path, res, sc, prog, *, overview: Path | None = None, fps=None, size=None,
+                  renderer: str = "auto", mp4: bool = True, provenance: str = ""):  # fmt: skip
+    """Write arm.gif (arm.mp4) and report.html of the run ``res`` into ``out``; return the
+    :class:`~tdsmc.report.animation.Animation`."""
+    from .report.animation import FPS, SIZE, arm_motion, write_animation
+    from .report.run_page import write_run_page
+
+    motion = arm_motion(res, sc, fps=fps or FPS)
+    anim = write_animation(
+        motion, out, size=size or SIZE, renderer=renderer, mp4=mp4,
+        progress=_frame_progress(prog, f"animating the arm ({motion.n_frames} frames)",
+                                 motion.n_frames),
+    )  # fmt: skip
+    anim.caption = (f"The arm of this run (arm.gif: {motion.n_frames} frames at {motion.fps:g} "
+                    "frames per second of simulated time), the joints red while "
+                    "|τ_cmd| > τ_max.")  # fmt: skip
+    links = {p.name: p.name for p in anim.files.values()}
+    if not provenance:
+        provenance = (f"tdsmc {_version()}; command: {_command_line()}. The files: result.npz "
+                      "(every array), metrics.json, scenario.toml, run.json, manifest.json.")  # fmt: skip
+    write_run_page(out, res, anim, scenario=sc, links=links, provenance=provenance,
+                   overview_png=overview.read_bytes() if overview is not None else None)  # fmt: skip
+    return anim
 
 
 def _has_none(obj) -> bool:
