@@ -624,6 +624,33 @@ def _summary(ctx: ReproductionData, agreement) -> dict:
 # ------------------------------------------------------------------------------ reproduce
 
 
+def _arm_player(ctx: ReproductionData, fig_dir, prog):
+    """The proposed controller's run on the primary plant, animated: ``figures/arm.gif`` (and
+    ``arm.mp4`` with ffmpeg); returns the page's player (Markup), or None when that run has no
+    sample."""
+    from .animation import arm_motion, player_html, write_animation
+
+    res = ctx.res("proposed")
+    if not len(res.t):
+        return None
+    motion = arm_motion(res, ctx.scenario)
+    task = prog.add_task(f"animating the arm ({motion.n_frames} frames)", total=motion.n_frames)
+    every = max(1, motion.n_frames // 10)
+
+    def step(k, n):
+        if k % every == 0 or k == n:
+            prog.update(task, completed=k)
+
+    anim = write_animation(motion, fig_dir, progress=step)
+    anim.caption = (f"The FARA AT2 under the proposed controller on the {PLANT_LABELS[ctx.primary]} "
+                    f"(figures/arm.gif: {motion.n_frames} frames at {motion.fps:g} frames per "
+                    "second of simulated time): its end effector (orange) on the reference path "
+                    "(grey), the joints red while |τ_cmd| > τ_max (Figure 10's saturation), the "
+                    "saturation timeline below.")  # fmt: skip
+    links = {f"figures/{p.name}": f"figures/{p.name}" for p in anim.files.values()}
+    return Markup(player_html(anim, "arm", links=links))
+
+
 def reproduce(
     scenario="paper",
     out_dir="tdsmc-reproduce",
@@ -731,6 +758,10 @@ def reproduce(
         ctx.timing["figures_s"] = time.perf_counter() - t0
         ctx.timing["figure_each_s"] = {f.name: f.seconds for f in figures}
         prog.update(ftask, description="figures done")
+        # ---------------------------------------------------------------- the arm, animated
+        t0 = time.perf_counter()
+        arm = _arm_player(ctx, out / "figures", prog)
+        ctx.timing["animation_s"] = time.perf_counter() - t0
 
         # ---------------------------------------------------------------- tables, text, files
         t0 = time.perf_counter()
@@ -777,8 +808,9 @@ def reproduce(
         atomic_write_json(out / "run.json", run)
         atomic_write_json(out / "summary.json", summary)
         engine.write_page(
-            out, "reproduce.html.j2", page_context(ctx, figures, tables, agreement, run)
-        )
+            out, "reproduce.html.j2",
+            {**page_context(ctx, figures, tables, agreement, run), "arm_player": arm},
+        )  # fmt: skip
         run_dir.extra = {"status": summary.get("status")}
         prog.advance(wtask)
         prog.update(wtask, description=f"written to {final}")
