@@ -152,3 +152,13 @@ def test_every_page_is_in_the_sites_navigation():
 def test_docs_point_nowhere_a_user_cannot_follow():
     for name, text in _texts():
         assert "/work/" not in text and "../shared" not in text, name
+
+
+@pytest.mark.parametrize("page", ["quickstart.md", "controllers.md", "deployment.md", "scenarios.md"])
+def test_python_examples_of_the_pages_run(page, tmp_path, monkeypatch):
+    """The Python blocks of these pages run as written (so they stay true)."""
+    monkeypatch.chdir(tmp_path)
+    blocks = re.findall(r"```python\n(.*?)```", (DOCS / page).read_text(), flags=re.S)
+    assert blocks
+    for i, code in enumerate(blocks):
+        exec(compile(code, f"{page} block {i}", "exec"), {})
