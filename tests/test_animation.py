@@ -173,6 +173,18 @@ def test_animate_bad_input_all_problems_at_once(tmp_path):
     assert r.exit_code == 2 and "result.npz" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_animate_never_replaces_the_run_it_reads(tmp_path):
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["simulate", "--no-animation", "-q", "-c", "proposed", "-s",
+                            str(_short(tmp_path, 0.5)), "-o", str(run)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    for out in (run, tmp_path, run / "anim"):
+        r = runner.invoke(app, ["animate", str(run), "--out", str(out)])
+        assert r.exit_code == 2 and "outside RUN_DIR" in r.stderr, (out, r.output)
+    verify_run_dir(run)  # untouched
+    assert (run / "result.npz").is_file()
+
+
 def test_animate_mujoco_renderer_refused_without_offscreen_gl(tmp_path, monkeypatch):
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     run = tmp_path / "run"

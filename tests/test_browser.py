@@ -61,14 +61,18 @@ def _check_page(browser, tmp_path, page: Path, name: str, budget=3000):
     attrs = dict(re.findall(r'data-([a-z]+)="([^"]*)"', player.group(0)))
     assert attrs.get("ready") == "1", f"{name}: the player's script did not run: {attrs}"
     assert attrs.get("playing") == "1", f"{name}: the animation is not playing: {attrs}"
-    assert int(attrs["frame"]) > 0, f"{name}: the frame did not change: {attrs}"
-    # the <img> shows the frame the player says (not the first one the HTML was written with)
-    first = re.search(r"<div class='tdsmc-player'.*?<img src='([^']*)'", page.read_text(),
-                      flags=re.S)  # fmt: skip
+    assert int(attrs.get("ticks", 0)) > 1, f"{name}: the animation did not advance: {attrs}"
+    # the <img> shows the frame the player says, one of the embedded frames; the readout follows
+    import json
+
+    frames = json.loads(re.search(r'<script type="application/json" class="frames">(.*?)</script>',
+                                  dom, flags=re.S).group(1))  # fmt: skip
     shown = re.search(r'<div class="tdsmc-player".*?<img src="([^"]*)"', dom, flags=re.S)
-    assert first and shown and shown.group(1) != first.group(1)
+    k = int(attrs["frame"])
+    assert shown and shown.group(1) == frames["src"][k]
+    assert len(set(frames["src"])) > 1  # the frames differ: the arm moves
     out = re.search(r"<output>([^<]*)</output>", dom)
-    assert out and out.group(1) != "t = 0.00 s", out
+    assert out and out.group(1) == f"t = {frames['t'][k]:.2f} s", out
     # a screenshot of the page, kept as an artifact: not blank
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     shot = ARTIFACTS / f"{name}.png"

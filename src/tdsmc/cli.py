@@ -383,7 +383,12 @@ def animate(
         if not can:
             problems.append(f"--renderer: got 'mujoco', but {why}; expected auto or drawn here")
     out = out if isinstance(out, str) else str(src.resolve().parent / f"{src.resolve().name}-animation")
-    problems += output_dir_problems(out, "--out")
+    o, r = Path(out).resolve(), src.resolve()
+    if o == r or o in r.parents or r in o.parents:
+        problems.append(f"--out: got {out!r}; expected a folder outside RUN_DIR {run_dir!r} and not "
+                        "holding it (the animation would replace or change the run it reads)")  # fmt: skip
+    else:
+        problems += output_dir_problems(out, "--out")
     if res is not None and not len(res.t):
         problems.append(f"RUN_DIR: {run_dir}/result.npz has no samples; nothing to animate")
     if problems:

@@ -612,7 +612,7 @@ document.querySelectorAll('.tdsmc-player').forEach(function(p){
   function show(i){ k = i; img.src = d.src[i]; s.value = i; p.dataset.frame = i;
     o.textContent = 't = ' + d.t[i].toFixed(2) + ' s'; }
   function play(){ if (timer) return; timer = setInterval(function(){
-    show((k + 1) % d.src.length); }, dt); b.textContent = 'Pause'; p.dataset.playing = '1'; }
+    p.dataset.ticks = (+p.dataset.ticks || 0) + 1; show((k + 1) % d.src.length); }, dt); b.textContent = 'Pause'; p.dataset.playing = '1'; }
   function pause(){ clearInterval(timer); timer = null; b.textContent = 'Play';
     p.dataset.playing = '0'; }
   b.addEventListener('click', function(){ if (timer) pause(); else play(); });
