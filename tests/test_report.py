@@ -41,6 +41,7 @@ HEADINGS = (
     "T_max",
     "Figure 5",
     "Figure 6",
+    "the arm in motion",
     "Figure 7",
     "Figure 8",
     "Table 2",
@@ -192,7 +193,9 @@ def test_html_has_every_section_and_embedded_figure(closed_form_run):
     # in the paper's order
     pos = [next(i for i, x in enumerate(headings) if h in x) for h in HEADINGS]
     assert pos == sorted(pos)
-    assert html.count("data:image/png;base64,") == len(FIGURES)
+    # every figure embedded once (the arm's player embeds its frames apart, in a script)
+    assert html.count('<img src="data:image/png;base64,') == len(FIGURES)
+    assert "class='tdsmc-player'" in html and "figures/arm.gif" in html
     assert '<img src="figures/' not in html  # self-contained
     # definitions printed beside the measures that use them
     from tdsmc.metrics import DEFINITIONS
@@ -331,7 +334,7 @@ def test_cli_reproduce_both_plants(tmp_path):
         assert (out / f).stat().st_size > 0, f
     html = (out / "report.html").read_text()
     assert "MuJoCo plant" in html
-    assert html.count("data:image/png;base64,") == len(FIGURES) + 1
+    assert html.count('<img src="data:image/png;base64,') == len(FIGURES) + 1
     assert any("MuJoCo" in a["topic"] for a in summary["agreement"])
 
 

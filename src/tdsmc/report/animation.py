@@ -16,7 +16,9 @@ readout and a saturation timeline.
   PATH, and :class:`Animation`, the frames a page embeds (:func:`player_html`: play/pause, a
   time slider and the time, inline JavaScript, frames as data URIs; no network).
 
-Memory is bounded by :data:`MAX_FRAMES` frames of one size; drawing is about 5 ms a frame.
+Memory is bounded by :data:`MAX_FRAMES` frames of one size (kept PNG-compressed; Pillow's GIF
+writer holds the decoded frames: about 0.7 MB a frame at 640x480); a frame costs about 10 ms
+(drawing, palette, PNG, GIF) on an idle core.
 """
 
 from __future__ import annotations
@@ -561,8 +563,7 @@ def write_animation(
              "-r", f"{motion.fps:g}", "-i", "-", "-pix_fmt", "yuv420p", "-an", str(mp4_path)],
             stdin=subprocess.PIPE,
         )  # fmt: skip
-    pngs: list[bytes] = []
-    gif_frames = []
+    pngs: list[bytes] = []  # every frame, compressed: the GIF is made from them (memory)
     palette = None
     try:
         for im in frames:
@@ -574,7 +575,6 @@ def write_animation(
                 palette = swatch.quantize(colors=160 if use_mj else 96,
                                           method=Image.Quantize.MEDIANCUT)  # fmt: skip
             p = im.quantize(palette=palette, dither=Image.Dither.NONE)
-            gif_frames.append(p)
             buf = io.BytesIO()
             p.save(buf, "PNG")
             pngs.append(buf.getvalue())
@@ -591,8 +591,10 @@ def write_animation(
     gif = out_dir / f"{name}.gif"
     tmp = out_dir / f".{name}.gif.tmp"
     duration = max(20, round(1000 / motion.fps))
-    gif_frames[0].save(tmp, "GIF", save_all=True, append_images=gif_frames[1:], duration=duration,
-                       loop=0, optimize=False, disposal=1)  # fmt: skip
+    first = Image.open(io.BytesIO(pngs[0]))
+    rest = (Image.open(io.BytesIO(b)) for b in pngs[1:])
+    first.save(tmp, "GIF", save_all=True, append_images=rest, duration=duration, loop=0,
+               optimize=False, disposal=1)  # fmt: skip
     os.replace(tmp, gif)
     files["gif"] = gif
     if ff is not None and mp4_path.is_file():

@@ -525,9 +525,9 @@ def _run_tables(ctx: ReproductionData, run: dict) -> dict[str, Table]:
 # ------------------------------------------------------------------------------ page
 
 
-def page_context(ctx: ReproductionData, figures, tables, agreement, run) -> dict:
+def page_context(ctx: ReproductionData, figures, tables, agreement, run, arm=None) -> dict:
     """What ``reproduce.html.j2`` shows: the figures by name, the tables, the verdicts, the
-    numbers quoted in its text."""
+    numbers quoted in its text; ``arm`` the arm's player (:func:`_arm_player`), or None."""
     from ..metrics import DEFINITIONS
 
     sc = ctx.scenario
@@ -550,6 +550,7 @@ def page_context(ctx: ReproductionData, figures, tables, agreement, run) -> dict
         "window": tuple(sc.metrics.rmse_window_s),
         "paper_convergence_s": PAPER_CONVERGENCE_S,
         "zoom_s": ZOOM_S,
+        "arm_player": arm,
     }
 
 
@@ -809,7 +810,7 @@ def reproduce(
         atomic_write_json(out / "summary.json", summary)
         engine.write_page(
             out, "reproduce.html.j2",
-            {**page_context(ctx, figures, tables, agreement, run), "arm_player": arm},
+            page_context(ctx, figures, tables, agreement, run, arm=arm),
         )  # fmt: skip
         run_dir.extra = {"status": summary.get("status")}
         prog.advance(wtask)
