@@ -111,6 +111,23 @@ def test_reproduce_report_renders_and_the_arm_plays(tmp_path):
     _check_page(browser, tmp_path, out / "report.html", "reproduce-report")
 
 
+def test_study_report_renders_and_the_arms_play(tmp_path):
+    browser = _browser()
+    from tdsmc.report.study import write_study_report
+    from tdsmc.studies import run_study
+
+    p = tmp_path / "s.toml"
+    p.write_text('[study]\ncontrollers = ["proposed", "ntsmc"]\nsamples = 2\nseed = 1\n\n'
+                 '[overrides]\n"time.duration_s" = 1.0\n"metrics.rmse_window_s" = [0.2, 1.0]\n\n'
+                 '[[factor]]\npath = "disturbance.terms.0.amplitude"\ndistribution = "uniform"\n'
+                 'low = -3.0\nhigh = -1.0\n')  # fmt: skip
+    run_study(p, tmp_path / "o", workers=1, progress=False)
+    out = write_study_report(tmp_path / "o", tmp_path / "rep", workers=1)
+    html = (out / "report.html").read_text()
+    assert html.count("class='tdsmc-player'") == 2  # one per controller
+    _check_page(browser, tmp_path, out / "report.html", "study-report")
+
+
 def test_a_console_error_is_caught(tmp_path):
     """The check itself can fail: a page that throws is reported."""
     browser = _browser()

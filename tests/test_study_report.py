@@ -140,3 +140,31 @@ def test_report_of_an_unfinished_study_says_so(tmp_path):
     assert r.exit_code == 0, r.output
     html = (tmp_path / "rep" / "report.html").read_text()
     assert "runs have no result yet" in html
+
+
+def test_the_report_shows_the_arm_of_each_controllers_worst_run(study_dir):
+    """Issue 20: a study report shows the arm moving: each controller's worst completed run,
+    rerun from the store (its metrics equal to the stored row) and animated in the page."""
+    from tdsmc.report.study import chosen_runs
+
+    data = load_study_data(study_dir / "o")
+    chosen = chosen_runs(data)
+    rmse = data.summary["rmse"]
+    for c in data.controllers:  # the largest worst-joint RMSE among the completed runs
+        ok = (data.controller == c) & data.ok
+        worst = str(data.run_id[np.flatnonzero(ok)[np.argmax(rmse[ok])]])
+        assert worst in [rid for rid, _ in chosen]
+    out = study_dir / "rep_arm"
+    r = runner.invoke(app, ["study", "report", str(study_dir / "o"), "--out", str(out), "-q"])
+    assert r.exit_code == 0, r.output
+    html = (out / "report.html").read_text()
+    for rid, _ in chosen:
+        assert (out / f"arm_{rid}.gif").stat().st_size > 0
+        assert f"id='arm-{rid}'" in html
+    assert html.count("its metrics equal the stored row exactly") == len(chosen) == 2
+    assert "tdsmc-player" in html and "data:image/png;base64," in html
+    out2 = study_dir / "rep_noarm"
+    r = runner.invoke(app, ["study", "report", str(study_dir / "o"), "--out", str(out2), "-q",
+                            "--no-animation"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert not list(out2.glob("arm_*.gif")) and "tdsmc-player" not in (out2 / "report.html").read_text()

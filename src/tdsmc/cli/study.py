@@ -235,12 +235,18 @@ def study_report(
     out: str = _out_option(None, "Report folder (default: DIR/report; replaced atomically).",
                            metavar="REPORT_DIR"),  # fmt: skip
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress messages."),
+    animation: bool = typer.Option(
+        True, "--animation/--no-animation",
+        help="Rerun each controller's worst run from the store and show its arm moving "
+        "(arm_RUN.gif and a player in the page).", show_default=False,
+    ),  # fmt: skip
 ) -> None:
     """Write REPORT_DIR/report.html and the same figures as PNG: robustness curves of each
     metric against each factor (median and interquartile band per controller), distributions
     per controller, failure and saturation rates, the worst runs with their 'tdsmc study
-    rerun' commands, the study's configuration, seeds and versions; the tables as CSV. Reads
-    the store only (no simulation); a study still running or interrupted gets a report of the
+    rerun' commands, the arm of each controller's worst run (rerun from the store, bit for
+    bit, and animated; --no-animation for none), the study's configuration, seeds and
+    versions; the tables as CSV. A study still running or interrupted gets a report of the
     rows stored so far."""
     from ..io import output_dir_problems
 
@@ -253,8 +259,10 @@ def study_report(
     from ..report.study import write_study_report
 
     if not quiet:
-        typer.echo("study report: drawing the figures", err=True)
-    final = write_study_report(directory, out)
+        typer.echo("study report: drawing the figures"
+                   + (" and the arm of each controller's worst run" if animation else ""),
+                   err=True)  # fmt: skip
+    final = write_study_report(directory, out, animation=animation)
     files = sorted(p.name for p in Path(final).iterdir())
     _say_written(Path(final), files)
 

@@ -497,10 +497,65 @@ def figure_specs(data: StudyData) -> list[FigureSpec]:
     return specs
 
 
-def write_study_report(directory, out, *, workers: int | None = None) -> Path:
+#: frames per second of simulated time of the chosen runs' animations (smaller than a run
+#: page's: a study page carries one per controller)
+STUDY_ARM_FPS = 10.0
+STUDY_ARM_SIZE = (480, 360)
+#: bytes of frames one player may embed in the study page (every 2nd, 3rd, ... frame beyond)
+STUDY_EMBED_BUDGET = 1_500_000
+
+
+def chosen_runs(data: StudyData) -> list[tuple[str, str]]:
+    """``(run_id, why)`` of the runs the report animates: per controller, its completed run of
+    largest worst-joint RMSE (the first row of that controller in :func:`worst_table`)."""
+    rmse = data.summary["rmse"]
+    out = []
+    for c in data.controllers:
+        ok = np.nonzero((data.controller == c) & data.ok & np.isfinite(rmse))[0]
+        if ok.size:
+            i = ok[np.argsort(-rmse[ok], kind="stable")][0]
+            out.append((str(data.run_id[i]), f"{LABELS.get(c, c)}: its worst completed run, "
+                        f"RMSE {float(rmse[i]):.3g} rad (worst joint)"))  # fmt: skip
+    return out
+
+
+def arm_players(data: StudyData, directory, out_dir, progress=None) -> list[dict]:
+    """Rerun each of :func:`chosen_runs` from the store (:func:`tdsmc.studies.export.rerun_scenario`:
+    the same scenario, controller and seed, so the same bits), check its metrics against the
+    stored row, animate it (``arm_<run_id>.gif`` in ``out_dir``) and return, per run, the
+    player's HTML and what the page says of it."""
+    from ..sim import simulate
+    from ..studies.export import compare_metrics, rerun_scenario
+    from .animation import arm_motion, player_html, write_animation
+
+    players = []
+    for rid, why in chosen_runs(data):
+        sc, controller, stored = rerun_scenario(directory, rid)
+        res = simulate(sc, controller)
+        diffs = []
+        if stored is not None:
+            tau = res.tau_applied
+            peak = np.max(np.abs(tau), axis=0).tolist() if len(tau) else None
+            diffs = compare_metrics(res.metrics(), stored, peak)
+        motion = arm_motion(res, sc, fps=STUDY_ARM_FPS)
+        anim = write_animation(motion, out_dir, name=f"arm_{rid}", size=STUDY_ARM_SIZE,
+                               mp4=False, progress=progress)  # fmt: skip
+        check = ("its metrics equal the stored row exactly" if not diffs else
+                 f"it differs from the stored row: {', '.join(diffs)}")  # fmt: skip
+        players.append({"run_id": rid, "why": why, "check": check,
+                        "html": Markup(player_html(anim, player_id=f"arm-{rid}",
+                                                   links={"GIF": f"arm_{rid}.gif"},
+                                                   budget=STUDY_EMBED_BUDGET))})  # fmt: skip
+    return players
+
+
+def write_study_report(directory, out, *, workers: int | None = None,
+                       animation: bool = True) -> Path:
     """Write the report of study folder ``directory`` into folder ``out`` (``report.html``,
-    one PNG per figure, the tables as CSV, ``study.toml`` and ``base_scenario.toml``),
-    atomically: ``out`` holds one complete report, or the previous one untouched."""
+    one PNG per figure, the tables as CSV, ``study.toml`` and ``base_scenario.toml``, and with
+    ``animation`` the arm of each controller's worst run, rerun from the store and animated:
+    :func:`arm_players`), atomically: ``out`` holds one complete report, or the previous one
+    untouched."""
     from ..io import RunDir, atomic_write_text, versions
     from ..metrics import DEFINITIONS
 
@@ -512,6 +567,7 @@ def write_study_report(directory, out, *, workers: int | None = None) -> Path:
         tables = {"rates": rates_table(data), "summary": summary_table(data),
                   "worst": worst_table(data)}  # fmt: skip
         write_tables(tables.values(), rd.path)
+        players = arm_players(data, directory, rd.path) if animation else []
         atomic_write_text(rd.path / "study.toml", data.study_toml)
         atomic_write_text(rd.path / "base_scenario.toml", data.base_scenario_toml)
         n_done = int(data.done.sum())
@@ -525,6 +581,8 @@ def write_study_report(directory, out, *, workers: int | None = None) -> Path:
             "n_conditions": len(set(data.condition.tolist())),
             "figures": figs,
             "tables": tables,
+            "players": players,
+            "animation": animation,
             "definitions": {k: DEFINITIONS[k] for k in ("rmse", "max_abs_error", "chattering",
                                                          "saturation_share",
                                                          "convergence_time")},  # fmt: skip
