@@ -305,7 +305,7 @@ BAD = [
     ({"time": 5}, "time: got 5; expected a table with keys duration_s, sample_time_s, substeps"),
     (
         {"robot": {"model": "ur6"}},
-        "robot.model: got 'ur6'; expected one of 'fara_at2', 'panda', 'ur5' (did you mean 'ur5'?)",
+        "robot.model: got 'ur6'; expected one of 'fara_at2', 'panda', 'ur5'",
     ),
     ({"robot": {"elbow": 0}}, "robot.elbow: got 0; expected -1 or 1"),
     (

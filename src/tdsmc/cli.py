@@ -100,9 +100,10 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     path. Anything else raised by a command is a bug and keeps its traceback."""
     from .controllers import ControllerError
     from .io import OutputPathError
+    from .robots import RobotError
     from .scenario import ScenarioError
 
-    return (ScenarioError, ControllerError, OutputPathError, OSError)
+    return (ScenarioError, ControllerError, OutputPathError, RobotError, OSError)
 
 
 def _guard(fn):
@@ -242,13 +243,17 @@ def simulate(
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
-        given = params is not None or not isinstance(controller, str)  # parameters, not a name
+        given = params is not None  # parameters; a name (or none: proposed) gets the defaults
         ctrl = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
     if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
         try:
             ctrl.pack(sc.n_dof, sc.time.sample_time_s, sc.tau_max_array())
         except C.ControllerError as e:
             problems += [f"{params}: params.{ln.split('.', 1)[-1]}" for ln in str(e).splitlines()]
+    if sc is not None and ctrl is not None and not problems:  # the pre-flight, before any work
+        from .resolve import preflight
+
+        _collect(problems, preflight, sc, ctrl, plant.value)
     problems += output_dir_problems(out, "--out")
     if problems:
         _bad_input(problems)
@@ -463,38 +468,38 @@ def export(
 
 @app.command(short_help="Validate a scenario file without running anything.")
 @_guard
-def check(scenario: str = typer.Argument(..., help="Scenario name or TOML path.")) -> None:
+def check(
+    scenario: str = typer.Argument(..., help="Scenario name or TOML path."),
+    plant: PlantChoice = typer.Option(
+        PlantChoice.closed_form, "--plant", metavar="PLANT",
+        help="closed-form, mujoco or both: also check that MuJoCo reads the robot and agrees "
+        "with the compiled plant.",
+    ),
+) -> None:  # fmt: skip
     """Validate a scenario without running it: every check a run makes before it starts
-    (fields, reference path, initial state, memory), all problems at once; print the TDE
+    (fields, reference path, initial state, memory, torque feasibility; with --plant mujoco
+    MuJoCo's model against the compiled one), all problems at once; print the torque the
+    reference needs on each joint (nominal and true plant, the worst sample's time), the TDE
     condition of the proposed controller's J_bar (the worst ||I - M(q)^-1 J_bar|| along the
-    reference, < 1 needed) and where, and for a Cartesian path the worst point of each of its
-    checks (IK residual, joint position and velocity limits, distance to singularity)."""
+    reference, < 1 needed) and where, with a warning near 1, and for a Cartesian path the worst
+    point of each of its checks (IK residual, joint position and velocity limits, distance to
+    singularity)."""
     from .controllers import ControllerError
-    from .gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
-    from .reference import path_checks
     from .resolve import preflight
+    from .resolve.feasibility import check_report
     from .scenario import ScenarioError
-    from .sim import controller_for
 
+    plants = ["closed-form", "mujoco"] if plant is PlantChoice.both else [plant.value]
     try:
-        pf = preflight(scenario)
-        ctrl = controller_for(pf.scenario, "proposed")
-        t, Ms = mass_along_reference(pf.scenario, pf.reference)
-        checks = path_checks(pf.scenario, pf.reference)
+        pf = preflight(scenario, plant=plants)
+        lines, warning = check_report(pf)
     except (ScenarioError, ControllerError) as e:
         _fail(str(e))
     typer.echo(f"{scenario}: valid ({pf.summary()})")
-    if checks is not None:
-        typer.echo("Cartesian path, worst point of each check:")
-        for line in checks.lines():
-            typer.echo(f"  {line}")
-    worst, k = tde_condition(Ms, ctrl.J_bar)
-    q = pf.reference.q[k * REFERENCE_STRIDE]
-    typer.echo(
-        f"TDE condition, proposed J_bar = [{', '.join(f'{x:.4g}' for x in ctrl.J_bar)}]: worst "
-        f"||I - M(q)^-1 J_bar|| = {worst:.4f} (< 1 needed) at t = {t[k]:.4g} s, "
-        f"q_ref = [{', '.join(f'{x:.4g}' for x in q)}] rad"
-    )
+    for line in lines:
+        typer.echo(line)
+    if warning:
+        typer.secho(warning, fg=typer.colors.YELLOW)
 
 
 # ------------------------------------------------------------------------------------ tuning

@@ -318,7 +318,119 @@ def true_plant(robot, uncertainty):
 def _ee_placement(robot):
     """(body index, rotation, translation) of the robot's end-effector frame in its body."""
     pm = robot.pin_model
-    fid = pm.getFrameId(robot.ee_frame)
+    fid = robot.frame_id()
     frame = pm.frames[fid]
     joint = frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent
     return int(joint) - 1, np.array(frame.placement.rotation), np.array(frame.placement.translation)
+
+
+# --------------------------------------------------------------------------- the MuJoCo plant
+
+#: largest relative difference of MuJoCo's forward dynamics from the compiled plant's allowed
+#: before a MuJoCo run (:func:`mujoco_plant_problem`)
+MUJOCO_AGREEMENT = 1e-8
+#: random states of that check
+MUJOCO_CHECK_STATES = 20
+
+
+def mujoco_true_plant(robot, uncertainty, dt_engine: float):
+    """The MuJoCo model of the true plant: :func:`tdsmc.robots.loader.mujoco_model` of ``robot``
+    (RK4 at ``dt_engine``; an MJCF file without its actuators, tendons and equality
+    constraints) with, when ``[uncertainty]`` changes the plant, the inertial parameters of
+    :func:`true_plant` written into it: body ``i`` (moved by joint ``i``) gets that model's
+    mass, centre of mass (from the joint's frame, where the tree has it, to the body's: the
+    joint's ``pos``) and rotational inertia (principal axes), the bodies welded to it none
+    (they are merged into it, as Pinocchio merges fixed links), and the armature. MuJoCo's
+    auto-reset is disabled (a blown-up run is reported as such). Whether it equals the compiled
+    plant is :func:`mujoco_plant_problem`'s check."""
+    import mujoco
+
+    from .robots.loader import mujoco_model
+    from .robots.mujoco_plant import disable_autoreset
+
+    m = disable_autoreset(mujoco_model(robot, timestep=dt_engine, integrator="RK4"))
+    if uncertainty.plant_is_nominal:
+        return m
+    tp = true_plant(robot, uncertainty)
+    bodies = [int(m.jnt_bodyid[j]) for j in range(m.njnt)]
+    eye = np.eye(3)
+    for i, b in enumerate(bodies):
+        for other in range(1, m.nbody):
+            if other != b and int(m.body_weldid[other]) == b:
+                m.body_mass[other] = 0.0
+                m.body_inertia[other] = 0.0
+        mass = float(tp.mass[i])
+        c = tp.lever[i] / mass
+        i_c = tp.inertia[i] - mass * ((c @ c) * eye - np.outer(c, c))
+        w, V = np.linalg.eigh(0.5 * (i_c + i_c.T))
+        if np.linalg.det(V) < 0:
+            V[:, 0] = -V[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(V).reshape(-1))
+        m.body_mass[b] = mass
+        m.body_ipos[b] = c + m.jnt_pos[i]  # the tree's body frame is the joint's
+        m.body_iquat[b] = quat
+        m.body_inertia[b] = w
+        if hasattr(m, "body_sameframe"):  # MuJoCo skips ipos/iquat when marked "same frame"
+            m.body_sameframe[b] = 0
+    m.dof_armature[:] = tp.armature
+    return m
+
+
+def mujoco_plant_difference(m, tree, robot=None, seed: int = 0,
+                            n_states: int = MUJOCO_CHECK_STATES) -> tuple[float, str]:  # fmt: skip
+    """``(difference, reason)``: the largest relative difference of MuJoCo's forward dynamics
+    (``qacc`` of ``mj_forward`` with ``qfrc_applied = tau``) from the compiled tree's ABA
+    (``tree``, an :class:`~tdsmc.robots.rbd.RBDModel`) on ``n_states`` seeded random states
+    (inside ``robot``'s limits when given, else in +-1), and what differs most: the mass matrix
+    (``mj_fullM`` against CRBA), gravity (``qfrc_bias`` at rest against G) or the velocity
+    terms, with the joint where it is largest."""
+    import mujoco
+
+    from .robots.mujoco_plant import quiet_data
+
+    d = quiet_data(m)  # a state that blows up is counted, not logged to MUJOCO_LOG.TXT
+    rb, work = tree.arrays(), _rbd.make_work(tree)
+    rng = np.random.default_rng(seed)
+    n = tree.n_dof
+    lo = -np.ones(n)
+    hi = np.ones(n)
+    if robot is not None:
+        lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -np.pi)
+        hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, np.pi)
+    acc, M_t, M_m = np.empty(n), np.empty((n, n)), np.empty((n, n))
+    g_t, h_t = np.empty(n), np.empty(n)
+    worst = {"forward dynamics": (0.0, 0), "mass matrices": (0.0, 0),
+             "gravity torques": (0.0, 0), "velocity terms": (0.0, 0)}  # fmt: skip
+
+    def note(key, a, b):
+        scale = max(1.0, float(np.abs(a).max()))
+        diff = np.abs(np.atleast_2d(a - b)).max(axis=0) / scale
+        j = int(np.argmax(diff))
+        if diff[j] > worst[key][0] or not np.isfinite(diff[j]):
+            worst[key] = (float(diff[j]), j)
+
+    for _ in range(n_states):
+        q, qd, tau = rng.uniform(lo, hi), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_forward(m, d)
+        _rbd.aba_into(rb, q, qd, tau, acc, work)
+        note("forward dynamics", acc, d.qacc)
+        mujoco.mj_fullM(m, d, M_m)
+        _rbd.crba_into(rb, q, M_t, work)
+        note("mass matrices", M_t, M_m)
+        _rbd.bias_into(rb, q, qd, h_t, work)
+        bias_m = d.qfrc_bias.copy()
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        _rbd.gravity_into(rb, q, g_t, work)
+        note("gravity torques", g_t, d.qfrc_bias)
+        note("velocity terms", h_t - g_t, bias_m - d.qfrc_bias)
+    diff = worst["forward dynamics"][0]
+    names = list(robot.joint_names) if robot is not None else [str(j) for j in range(n)]
+    parts = [
+        f"the {k} differ by {v:.3g} relative (largest at joint {names[j]!r})"
+        for k, (v, j) in worst.items()
+        if k != "forward dynamics" and not v <= MUJOCO_AGREEMENT
+    ]
+    return diff, "; ".join(parts) or "the mass matrices, gravity and velocity terms agree"

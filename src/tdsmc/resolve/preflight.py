@@ -23,6 +23,7 @@ from ..scenario import MAX_RUN_BYTES, SUBSTEPS_RANGE, Scenario, ScenarioError, l
 from ..scenario.errors import _did_you_mean, _show
 from ..scenario.files import _is_path
 from ..scenario.sections import _any_on
+from .feasibility import feasibility_problems, mujoco_plant_problems
 
 __all__ = ["PLANTS", "Problem", "check_substeps", "preflight", "run_memory"]
 
@@ -141,7 +142,11 @@ def preflight(scenario: Any = "paper", controller: Any = None, plant: Any = "clo
     * the reference path is inside the workspace, away from singularities and continuous at
       the sampling time (:func:`tdsmc.reference.make_reference`, then cached);
     * the initial state ``q(0) = q_d(0) + initial.q_offset_rad``, ``qd(0) = initial.qd_rad_s``
-      lies inside the divergence bounds (else the run would stop at its first sample).
+      lies inside the divergence bounds (else the run would stop at its first sample);
+    * the reference is within the torque limits on the true plant (its inverse dynamics with
+      friction and disturbance, :mod:`tdsmc.resolve.feasibility`);
+    * for ``plant="mujoco"``: MuJoCo reads the robot's file and its forward dynamics equal the
+      compiled plant's on random states (:func:`~tdsmc.resolve.feasibility.mujoco_plant_problems`).
     """
     problems: list[str] = []
     sc: Scenario | None = None
@@ -205,6 +210,9 @@ def preflight(scenario: Any = "paper", controller: Any = None, plant: Any = "clo
         ref = _reference_problems(sc, problems)
         if ref is not None:
             problems.extend(_initial_problems(sc, ref))
+            problems.extend(feasibility_problems(sc, ref))
+    if "mujoco" in plants:
+        problems.extend(mujoco_plant_problems(sc))
     if problems:
         raise error(problems, source=source)
     return Problem(sc, ctrl, plants, sub, ref, run_bytes)

@@ -170,7 +170,7 @@ def chain(robot, frame: str | None = None) -> Chain:
     if not pm.existFrame(frame):
         names = [f.name for f in pm.frames]
         raise ValueError(f"frame = {frame!r}: no such frame in {robot.name}; expected one of {names}")
-    f = pm.frames[pm.getFrameId(frame)]
+    f = pm.frames[robot.frame_id(frame)]
     body = int(f.parentJoint) - 1
     if body < 0:
         raise ValueError(

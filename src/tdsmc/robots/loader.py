@@ -22,6 +22,7 @@ here). Gravity is ``(0, 0, -9.81)`` m/s^2 for URDFs (URDF has no gravity element
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import math
 import xml.etree.ElementTree as ET
@@ -31,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import checks as _checks
 from . import rbd as _rbd
 from .robot import Robot, RobotError, _did_you_mean, _ro  # noqa: F401  (re-exported)
 from .urdf import (  # noqa: F401  (re-exported)
@@ -206,8 +208,29 @@ def _reduce(pin_full, locked: Mapping[str, float]):
 
     if not locked:
         return pin_full
-    ids = [pin_full.getJointId(n) for n in locked]
-    return pin.buildReducedModel(pin_full, ids, _pin_config(pin_full, locked))
+    # a locked joint named like another frame (the SO-100's joint and link "gripper"): Pinocchio's
+    # reduction cannot tell its frames apart; the joint and its frame carry a unique name through
+    # it and get theirs back after
+    clash = {n for n in locked if sum(f.name == n for f in pin_full.frames) > 1}
+    if clash:
+        pin_full = pin_full.copy()
+        for n in clash:
+            pin_full.names[pin_full.getJointId(n)] = n + _LOCK_TAG
+        for i, f in enumerate(pin_full.frames):
+            if f.name in clash and f.type == pin.FrameType.JOINT:
+                f.name += _LOCK_TAG
+                pin_full.frames[i] = f
+    q = _pin_config(pin_full, {n + _LOCK_TAG if n in clash else n: v for n, v in locked.items()})
+    ids = [pin_full.getJointId(n + _LOCK_TAG if n in clash else n) for n in locked]
+    red = pin.buildReducedModel(pin_full, ids, q)
+    for i, f in enumerate(red.frames):
+        if f.name.endswith(_LOCK_TAG):
+            f.name = f.name.removesuffix(_LOCK_TAG)
+            red.frames[i] = f
+    return red
+
+
+_LOCK_TAG = "#locked"
 
 
 def _check_pin_joints(pm, source: str) -> None:
@@ -227,22 +250,35 @@ def _load_urdf(path: Path, name: str | None, locked_joints, ee_frame, source) ->
 
     root = _parse_xml(path, "URDF")
     _check_urdf_tree(root, path)
+    where = f"URDF {str(path)!r}"
+    _checks.check_problems(_checks.urdf_element_problems(root, where))
     text = path.read_text(encoding="utf-8")
-    try:
-        full = pin.buildModelFromUrdf(str(path))
-    except Exception as e:  # Pinocchio raises RuntimeError / ValueError with its own text
-        raise RobotError(f"URDF {str(path)!r}: Pinocchio could not read it ({e})") from None
+    with _checks.captured_stderr() as err:  # urdfdom prints its own errors: ours name them
+        try:
+            full, exc = pin.buildModelFromUrdf(str(path)), None
+        except Exception as e:  # Pinocchio raises RuntimeError / ValueError with its own text
+            full, exc = None, e
+    if full is None:
+        reason = _checks.stderr_reason(err["text"]) or str(exc)
+        raise RobotError(f"{where}: Pinocchio could not read it ({reason})") from None
     _check_pin_joints(full, source)
+
+    def inertia_check(locked):
+        moving = _checks.urdf_moving_links(root, locked)
+        return _checks.urdf_inertia_problems(root, where, moving)
+
     return _robot_from_model(full, name or root.get("name") or path.stem, locked_joints,
-                             ee_frame, source, fmt="urdf", urdf_text=text)  # fmt: skip
+                             ee_frame, source, inertia_check, fmt="urdf", urdf_text=text,
+                             effort_notes=_checks.urdf_effort_notes(root))  # fmt: skip
 
 
 def _load_mjcf(path: Path, name: str | None, locked_joints, ee_frame, source) -> Robot:
     import pinocchio as pin
 
     root = _parse_xml(path, "MJCF")
+    where = f"MJCF {str(path)!r}"
     if root.tag != "mujoco":
-        raise RobotError(f"MJCF {str(path)!r}: root element <{root.tag}>, expected <mujoco>")
+        raise RobotError(f"{where}: root element <{root.tag}>, expected <mujoco>")
     free = [j.get("name") or "(unnamed)" for j in root.iter("freejoint")]
     free += [
         j.get("name") or "(unnamed)"
@@ -251,33 +287,91 @@ def _load_mjcf(path: Path, name: str | None, locked_joints, ee_frame, source) ->
     ]
     if free:
         raise RobotError(
-            f"MJCF {str(path)!r}: joints {free} are free or ball joints: expected hinge or slide "
+            f"{where}: joints {free} are free or ball joints: expected hinge or slide "
             "joints of a fixed-base arm (a floating base is not supported)"
         )
-    try:
-        full = pin.buildModelFromMJCF(str(path))
-    except Exception as e:
-        raise RobotError(
-            f"MJCF {str(path)!r}: Pinocchio's MJCF parser could not read it ({e})"
-        ) from None
+    _checks.check_problems(_checks.mjcf_inertia_problems(root, where))
+    mj = _compile_mjcf(path, where)
+    with _checks.captured_stderr() as err:
+        try:
+            full, exc = pin.buildModelFromMJCF(str(path)), None
+        except Exception as e:
+            full, exc = None, e
+    if full is None:
+        reason = _checks.stderr_reason(err["text"]) or str(exc)
+        raise RobotError(f"{where}: Pinocchio's MJCF parser could not read it ({reason})") from None
     _check_pin_joints(full, source)
     # gravity: MuJoCo's default (0, 0, -9.81) unless <option gravity> says otherwise
     opt = root.find("option")
     if opt is not None and opt.get("gravity"):
         full.gravity.linear = np.array([float(x) for x in opt.get("gravity").split()])
+    flag = None if opt is None else opt.find("flag")
+    if flag is not None and flag.get("gravity") == "disable":  # the file models no gravity
+        full.gravity.linear = np.zeros(3)
+    names = [full.names[i] for i in range(1, full.njoints)]
+    effort, notes = _checks.mjcf_effort_limits(mj, names)
     return _robot_from_model(full, name or root.get("model") or path.stem, locked_joints,
-                             ee_frame, source, fmt="mjcf", mjcf_path=path)  # fmt: skip
+                             ee_frame, source, None, fmt="mjcf", mjcf_path=path,
+                             effort_notes=notes, effort_by_name=dict(zip(names, effort, strict=False)))  # fmt: skip
 
 
-def _robot_from_model(full, name: str, locked_joints, ee_frame, source, **file_fields) -> Robot:
+@contextlib.contextmanager
+def _mujoco_quiet():
+    """MuJoCo's warnings during the block go to Python's ``warnings`` (once each), not to
+    MuJoCo's default handler, which prints them and appends them to ``MUJOCO_LOG.TXT`` in the
+    working directory (nothing outside what the user named is touched)."""
+    import warnings
+
+    import mujoco
+
+    old = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: warnings.warn(f"MuJoCo: {msg}", stacklevel=2))
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(old)
+
+
+def _compile_mjcf(path: Path, where: str):
+    """MuJoCo's compiled model of an MJCF file (its actuators' and joints' limits), or a
+    RobotError with MuJoCo's reason."""
+    import mujoco
+
+    with _checks.captured_stderr(), _mujoco_quiet():
+        try:
+            return mujoco.MjModel.from_xml_path(str(path))
+        except Exception as e:  # MuJoCo's ValueError names the element and the line
+            raise RobotError(f"{where}: MuJoCo could not compile it ({e})") from None
+
+
+def _robot_from_model(full, name: str, locked_joints, ee_frame, source, inertia_check,
+                      effort_by_name=None, **file_fields) -> Robot:  # fmt: skip
     """The :class:`Robot` of a full Pinocchio model read from a file: joints locked and removed,
-    the end-effector frame (default: the model's last frame)."""
+    the inertia of every body the free joints move checked (``inertia_check(locked)``: a
+    list of problems), the end-effector frame (default: the model's last frame)."""
     locked = _resolve_locked(full, locked_joints, source)
+    if inertia_check is not None:
+        _checks.check_problems(inertia_check(locked))
     pm = _reduce(full, locked)
     if ee_frame is None:
         ee_frame = pm.frames[len(pm.frames) - 1].name
-    return Robot(name=name, pin_model=pm, source=source, ee_frame=ee_frame,
-                 locked_joints=locked, **file_fields)  # fmt: skip
+    if effort_by_name is not None:
+        file_fields["effort_limit"] = [effort_by_name[pm.names[i]] for i in range(1, pm.njoints)]
+    robot = Robot(name=name, pin_model=pm, source=source, ee_frame=ee_frame,
+                  locked_joints=locked, **file_fields)  # fmt: skip
+    stuck = [
+        f"{j!r} [{lo:g}, {hi:g}]"
+        for j, lo, hi in zip(robot.joint_names, robot.position_lower, robot.position_upper,
+                             strict=True)  # fmt: skip
+        if lo == hi
+    ]
+    if stuck:
+        raise RobotError(
+            f"{source!r}: joints {', '.join(stuck)} have an empty position range (lower = "
+            "upper): they cannot move; expected lower < upper (an unbounded revolute joint is "
+            "type=\"continuous\" in a URDF), or lock them (locked_joints)"
+        )
+    return robot
 
 
 def _load_fara(locked_joints, ee_frame) -> Robot:
@@ -331,9 +425,42 @@ def load_robot(
     (default: the bundled robot's tool frame, else the last frame of the file). Raises
     :class:`RobotError` (a ValueError) naming every problem.
     """
-    if isinstance(name_or_path, Path) or (
-        isinstance(name_or_path, str) and (Path(name_or_path).suffix or "/" in name_or_path)
-    ):
+    kind, where = lookup_robot(name_or_path)
+    if kind == "urdf":
+        return _load_urdf(where, name, locked_joints, ee_frame, str(where))
+    if kind == "mjcf":
+        return _load_mjcf(where, name, locked_joints, ee_frame, str(where))
+    if kind == "example-robot-data":
+        return _load_urdf(where, name or name_or_path, locked_joints, ee_frame, name_or_path)
+    entry = BUNDLED[name_or_path]
+    if entry.file is None:
+        return _load_fara(locked_joints, ee_frame)
+    locks = _with_default_locks(locked_joints, entry.locked_joints if default_locks else ())
+    key = name_or_path
+    return _load_urdf(DATA_DIR / entry.file, name or key, locks, ee_frame or entry.ee_frame, key)
+
+
+def is_robot_path(name_or_path) -> bool:
+    """Whether ``name_or_path`` is meant as a file (a Path, or a string with an extension or a
+    ``/``) rather than a robot's name."""
+    return isinstance(name_or_path, Path) or (
+        isinstance(name_or_path, str) and bool(Path(name_or_path).suffix or "/" in name_or_path)
+    )
+
+
+def robot_names() -> list[str]:
+    """Every name :func:`load_robot` knows: the bundled robots, then the URDFs of an installed
+    example-robot-data."""
+    return list(BUNDLED) + [k for k in example_robot_data_urdfs() if k not in BUNDLED]
+
+
+def lookup_robot(name_or_path) -> tuple[str, Path | str]:
+    """The one name lookup of every entry point (``load_robot``, ``[robot] model``,
+    ``Scenario.for_robot``, ``simulate(robot=...)``, ``tdsmc simulate --robot``):
+    ``("bundled", name)``, ``("example-robot-data", path)``, ``("urdf", path)`` or
+    ``("mjcf", path)``; a :class:`RobotError` for an unknown name (with "did you mean") or a
+    path that is not a URDF / MJCF file."""
+    if is_robot_path(name_or_path):
         path = Path(name_or_path).expanduser()
         suffix = path.suffix.lower()
         if suffix not in URDF_SUFFIXES + MJCF_SUFFIXES:
@@ -343,33 +470,34 @@ def load_robot(
             )
         if not path.is_file():
             raise RobotError(f"robot file {str(path)!r}: no such file")
-        if suffix in URDF_SUFFIXES:
-            return _load_urdf(path, name, locked_joints, ee_frame, str(path))
-        return _load_mjcf(path, name, locked_joints, ee_frame, str(path))
+        return ("urdf" if suffix in URDF_SUFFIXES else "mjcf"), path
     if not isinstance(name_or_path, str):
         raise RobotError(
             f"robot = {name_or_path!r}: expected a bundled robot name {sorted(BUNDLED)} or a "
             "URDF / MJCF path"
         )
     key = name_or_path
-    if key not in BUNDLED:
-        extra = example_robot_data_urdfs()
-        if key in extra:
-            return _load_urdf(extra[key], name or key, locked_joints, ee_frame, key)
-        hint = (
-            f", or a URDF of example-robot-data ({len(extra)} names, e.g. {sorted(extra)[:4]})"
-            if extra
-            else " (pip install 'tdsmc[robots]' opens every arm of example-robot-data by name)"
-        )
-        raise RobotError(
-            f"robot = {key!r}: unknown robot, expected one of {sorted(BUNDLED)} or a .urdf / .xml "
-            f"path{hint}{_did_you_mean(key, list(BUNDLED) + list(extra))}"
-        )
-    entry = BUNDLED[key]
-    if entry.file is None:
-        return _load_fara(locked_joints, ee_frame)
-    locks = _with_default_locks(locked_joints, entry.locked_joints if default_locks else ())
-    return _load_urdf(DATA_DIR / entry.file, name or key, locks, ee_frame or entry.ee_frame, key)
+    if key in BUNDLED:
+        return "bundled", key
+    extra = example_robot_data_urdfs()
+    if key in extra:
+        return "example-robot-data", extra[key]
+    raise RobotError(unknown_robot_message(key, extra))
+
+
+def unknown_robot_message(key: str, extra=None) -> str:
+    """The error of an unknown robot name: the bundled names, example-robot-data's (or how to
+    get them), "did you mean"."""
+    extra = example_robot_data_urdfs() if extra is None else extra
+    hint = (
+        f", or a URDF of example-robot-data ({len(extra)} names, e.g. {sorted(extra)[:4]})"
+        if extra
+        else " (pip install 'tdsmc[robots]' opens every arm of example-robot-data by name)"
+    )
+    return (
+        f"robot = {key!r}: unknown robot, expected one of {sorted(BUNDLED)} or a .urdf / .xml "
+        f"path{hint}{_did_you_mean(key, list(BUNDLED) + list(extra))}"
+    )
 
 
 # ------------------------------------------------------------------------------------- MuJoCo
@@ -387,6 +515,15 @@ def mujoco_urdf(robot: Robot) -> str:
     if robot._urdf_text is None:
         raise RobotError(f"robot {robot.name!r} ({robot.format}) has no URDF")
     root = ET.fromstring(strip_urdf(robot._urdf_text))
+    # a link no free joint moves (fixed to the base) enters no dynamics: an impossible inertial
+    # of one goes, so that MuJoCo's importer does not refuse the arm for it (TIAGo's antennas)
+    moving = set(_checks.urdf_moving_links(root, robot.locked_joints))
+    still = [ln.get("name") for ln in root.findall("link") if ln.get("name") not in moving]
+    bad = _checks.urdf_bad_inertia_links(root, still)
+    for ln in root.findall("link"):
+        if ln.get("name") in bad:
+            for el in ln.findall("inertial"):
+                ln.remove(el)
     _lock_urdf_joints(root, robot.locked_joints)
     for j in root.findall("joint"):
         for el in j.findall("dynamics"):
@@ -402,9 +539,12 @@ def mujoco_model(robot: Robot, timestep: float = 0.0005, integrator: str = "RK4"
 
     * FARA AT2: :func:`tdsmc.robots.export.to_mjcf`.
     * URDF robots: :func:`mujoco_urdf` read by MuJoCo's URDF importer.
-    * MJCF robots: the file as given (locked joints are not supported there).
+    * MJCF robots: the file without its actuators, tendons, equality constraints, sensors,
+      keyframes and gravity compensation (:func:`mujoco_removed` counts them); locked joints are
+      not supported there.
 
-    Then contacts are disabled, joint limits, damping, friction loss and stiffness are zeroed,
+    Then contacts, constraints, actuation, springs and dampers are disabled (fluid forces too),
+    joint limits, damping, friction loss and stiffness are zeroed,
     the armature is set to the robot's (``robot.rbd.armature``), gravity to
     ``robot.gravity_vector``; ``timestep`` (s) and ``integrator`` ("Euler", "RK4", "implicit",
     "implicitfast") as given. The model's dofs are in the order of ``robot.joint_names``
@@ -431,32 +571,97 @@ def mujoco_model(robot: Robot, timestep: float = 0.0005, integrator: str = "RK4"
         )
     elif robot.format == "urdf":
         try:
-            m = mujoco.MjModel.from_xml_string(mujoco_urdf(robot))
+            with _mujoco_quiet():
+                m = mujoco.MjModel.from_xml_string(mujoco_urdf(robot))
         except ValueError as e:
-            raise RobotError(f"{robot.source!r}: MuJoCo could not read the URDF ({e})") from None
+            raise RobotError(
+                f"{robot.source!r}: MuJoCo's URDF importer refused it ({_one_line(e)})"
+            ) from None
     else:
         if robot.locked_joints:
             raise RobotError(
                 f"locked_joints = {sorted(robot.locked_joints)}: not supported for the MuJoCo "
                 "plant of an MJCF robot; expected none (edit the MJCF instead)"
             )
-        m = mujoco.MjModel.from_xml_path(str(robot._mjcf_path))
+        m = _mujoco_mjcf(robot)
     names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, k) for k in range(m.njnt))
     if m.nv != robot.n_dof or names != tuple(robot.joint_names):
+        ours = tuple(robot.joint_names)
+        k = next((i for i, (a, b) in enumerate(zip(names, ours, strict=False)) if a != b), min(len(names), len(ours)))
+        what = (f"at position {k}: {names[k]!r} against {ours[k]!r}"
+                if k < min(len(names), len(ours)) else f"{len(names)} against {len(ours)} joints")  # fmt: skip
         raise RobotError(
-            f"{robot.source!r}: MuJoCo's joints {list(names)} differ from "
-            f"{list(robot.joint_names)}, expected the same joints in the same order"
+            f"{robot.source!r}: MuJoCo's joints differ from the compiled model's ({what}); "
+            "expected the same joints in the same order (lock the joints the arm does not use, "
+            "so that one serial chain remains)"
         )
     m.opt.timestep = timestep
     m.opt.integrator = integrators[integrator]
     m.opt.gravity[:] = robot.gravity_vector
-    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    # contacts, joint limits, equality constraints, actuators, springs and dampers off: the
+    # plant is M qdd + C qd + G = qfrc_applied (the rest is zeroed too, below)
+    for bit in ("CONTACT", "CONSTRAINT", "EQUALITY", "LIMIT", "FRICTIONLOSS", "ACTUATION",
+                "SPRING", "DAMPER"):  # fmt: skip
+        m.opt.disableflags |= int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{bit}"))
+    m.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_OVERRIDE)
+    m.opt.density = m.opt.viscosity = 0.0
+    m.opt.wind[:] = 0.0
+    m.body_gravcomp[:] = 0.0
     m.jnt_limited[:] = 0
     m.dof_damping[:] = 0.0
     m.dof_frictionloss[:] = 0.0
     m.jnt_stiffness[:] = 0.0
     m.dof_armature[:] = robot.rbd.armature
     return m
+
+
+def _one_line(e) -> str:
+    return " ".join(str(e).split())
+
+
+def mujoco_removed(robot: Robot) -> dict[str, int]:
+    """What :func:`mujoco_model` removes from an MJCF robot's file: ``{element: count}`` of its
+    actuators, tendons, equality constraints, sensors, keyframes and bodies with gravity
+    compensation (empty for a URDF or the FARA AT2, which have none)."""
+    if robot.format != "mjcf":
+        return {}
+    import mujoco
+
+    with _mujoco_quiet():
+        spec = mujoco.MjSpec.from_file(str(robot._mjcf_path))
+    counts = {
+        "actuators": len(spec.actuators), "tendons": len(spec.tendons),
+        "equality constraints": len(spec.equalities), "sensors": len(spec.sensors),
+        "keyframes": len(spec.keys),
+        "bodies with gravity compensation": sum(1 for b in spec.bodies if b.gravcomp),
+    }  # fmt: skip
+    return {k: v for k, v in counts.items() if v}
+
+
+def _mujoco_mjcf(robot: Robot):
+    """An MJCF robot's file compiled by MuJoCo without its actuators (the loop's torque is
+    applied as generalised force), tendons, equality constraints, sensors (which may name
+    them), keyframes (whose ``ctrl`` would name them) and gravity compensation: the rigid-body
+    tree Pinocchio reads from the same file."""
+    import mujoco
+
+    if robot.locked_joints:
+        raise RobotError(
+            f"locked_joints = {sorted(robot.locked_joints)}: not supported for the MuJoCo "
+            "plant of an MJCF robot; expected none (edit the MJCF instead)"
+        )
+    where = f"MJCF {str(robot._mjcf_path)!r}"
+    with _checks.captured_stderr(), _mujoco_quiet():
+        try:
+            spec = mujoco.MjSpec.from_file(str(robot._mjcf_path))
+            for group in (spec.sensors, spec.keys, spec.actuators, spec.equalities, spec.tendons):
+                for el in list(group):
+                    spec.delete(el)
+            for body in spec.bodies:
+                body.gravcomp = 0.0
+            return spec.compile()
+        except Exception as e:
+            raise RobotError(f"{where}: MuJoCo could not compile it ({e})") from None
 
 
 def sample_states(robot, n: int, seed: int):

@@ -51,6 +51,8 @@ class Robot:
         urdf_text: str | None = None,
         mjcf_path: Path | None = None,
         closed_form=None,
+        effort_notes: Mapping[str, str] | None = None,
+        effort_limit=None,
     ) -> None:
         self.name = name
         self.pin_model = pin_model
@@ -77,13 +79,21 @@ class Robot:
             else:
                 lo.append(float(pin_model.lowerPositionLimit[iq]))
                 hi.append(float(pin_model.upperPositionLimit[iq]))
-            vel.append(float(pin_model.velocityLimit[iv]))
-            eff.append(float(pin_model.effortLimit[iv]))
+            vel.append(_known(float(pin_model.velocityLimit[iv])))
+            eff.append(_known(float(pin_model.effortLimit[iv])))
         self._iq = np.array([pin_model.joints[i].idx_q for i in range(1, pin_model.njoints)])
         self.position_lower = _ro(lo)
         self.position_upper = _ro(hi)
         self.velocity_limit = _ro(vel)
+        if effort_limit is not None:  # an MJCF's, read from its actuators and joints
+            eff = [_known(float(e)) for e in effort_limit]
         self.effort_limit = _ro(eff)
+        #: joint name -> why the file gives no torque limit for it (``effort_limit`` inf)
+        self.effort_notes = {
+            j: (effort_notes or {}).get(j, "no torque limit in the file")
+            for j, e in zip(self.joint_names, eff, strict=True)
+            if not math.isfinite(e)
+        }
         self.gravity_vector = _ro(pin_model.gravity.linear)
         if not pin_model.existFrame(ee_frame):
             names = [f.name for f in pin_model.frames]
@@ -92,7 +102,7 @@ class Robot:
                 f"{names}{_did_you_mean(ee_frame, names)}"
             )
         self.ee_frame = ee_frame
-        self._ee_id = pin_model.getFrameId(ee_frame)
+        self._ee_id = _frame_index(pin_model, ee_frame)
         self._check_rank()
 
     def __repr__(self) -> str:
@@ -247,7 +257,10 @@ class Robot:
 
     # ------------------------------------------------------------------------------ kinematics
 
-    def _frame_id(self, frame: str | None) -> int:
+    def frame_id(self, frame: str | None = None) -> int:
+        """Index of ``frame`` (default :attr:`ee_frame`) in ``pin_model.frames``. A name that
+        several frames bear (a link named like its locked joint: the link's body frame and the
+        fixed joint's frame, at the same place) gives the body frame."""
         if frame is None:
             return self._ee_id
         if not self.pin_model.existFrame(frame):
@@ -256,7 +269,9 @@ class Robot:
                 f"frame = {frame!r}: no such frame in {self.name}; expected one of {names}"
                 f"{_did_you_mean(frame, names)}"
             )
-        return self.pin_model.getFrameId(frame)
+        return _frame_index(self.pin_model, frame)
+
+    _frame_id = frame_id
 
     def fk(self, q, frame: str | None = None) -> np.ndarray:
         """Position (m) of ``frame`` (default :attr:`ee_frame`) in the base frame, shape (3,)."""
@@ -290,6 +305,24 @@ class Robot:
             self.pin_model, self._pin_data, self.pin_q(q), fid, pin.LOCAL_WORLD_ALIGNED
         )
         return np.array(J)
+
+
+def _known(x: float) -> float:
+    """A limit as read, or ``inf`` (unknown) where the file writes 0 or a negative value
+    (URDF's ``effort="0"`` / ``velocity="0"`` mean "not given", not "cannot move")."""
+    return x if x > 0.0 else math.inf
+
+
+def _frame_index(pin_model, name: str) -> int:
+    """The frame called ``name``; of several (a link named like a joint), the body frame,
+    else the first."""
+    ids = [i for i, f in enumerate(pin_model.frames) if f.name == name]
+    if len(ids) > 1:
+        import pinocchio as pin
+
+        body = [i for i in ids if pin_model.frames[i].type == pin.FrameType.BODY]
+        return (body or ids)[0]
+    return ids[0]
 
 
 def _ro(x) -> np.ndarray:

@@ -20,6 +20,8 @@ from ..robots.loader import BUNDLED, RobotError, load_robot
 
 __all__ = [
     "PAPER_OFFSET",
+    "missing_limits",
+    "robot_section_of",
     "TASK_MAX_AMPLITUDE",
     "TASK_RANGE_FRACTION",
     "TASK_SPEED_FRACTION",
@@ -210,3 +212,51 @@ def check_joint_task(spec, robot) -> list:
                              f"{name}'s velocity limit {vmax[i]:.6g} rad/s"))  # fmt: skip
     return problems
 
+
+
+def robot_section_of(robot, locked_joints=()) -> dict:
+    """The ``[robot]`` section of :meth:`~tdsmc.scenario.Scenario.for_robot`'s argument, by the
+    one lookup of every entry point (:func:`tdsmc.robots.loader.lookup_robot`): a file's
+    absolute path as ``urdf`` / ``mjcf``, a name (bundled or example-robot-data's) as
+    ``model``."""
+    from ..robots.loader import is_robot_path
+
+    robot = str(robot)
+    suffix = Path(robot).suffix.lower()
+    if is_robot_path(robot) and suffix == ".urdf":
+        sec: dict = {"urdf": str(Path(robot).expanduser().resolve())}
+    elif is_robot_path(robot) and suffix in (".xml", ".mjcf"):
+        sec = {"mjcf": str(Path(robot).expanduser().resolve())}
+    elif is_robot_path(robot):  # another file: the loader names what it expects
+        sec = {"urdf": robot}
+    else:
+        sec = {"model": robot}
+    if locked_joints:
+        sec["locked_joints"] = list(locked_joints)
+    return sec
+
+
+class _NotGiven:
+    """The value of a field that was not given and that the robot cannot fill, as shown in the
+    error message."""
+
+    def __repr__(self) -> str:
+        return "nothing"
+
+
+def missing_limits(display_name: str, limits, robot) -> list:
+    """``limits.tau_max`` not given (``limits``: the scenario's ``[limits]`` section) for a
+    robot whose file leaves some torque limits unknown (``effort="0"``, no ``<limit>``, an MJCF
+    actuator without ``forcerange``): the joints, why, and the line to add, in the scenario's
+    ``(loc, value, expected)`` form. Never the paper's limits for another robot."""
+    if "tau_max" in limits.model_fields_set or not robot.effort_notes:
+        return []
+    from ..robots.checks import limits_line
+
+    why = ", ".join(f"{j} ({note})" for j, note in robot.effort_notes.items())
+    line = limits_line(robot.joint_names, robot.effort_limit, robot.effort_notes)
+    return [(("limits", "tau_max"), _NotGiven(),
+             f"the limits in the scenario, since {display_name} gives none for "
+             f"{len(robot.effort_notes)} of its {robot.n_dof} joints: {why}; add  [limits] "
+             f"{line}  (N·m or N per joint, each T_<joint> the joint's limit) to the "
+             "scenario file, or pass limits__tau_max=[...] to Scenario.for_robot")]  # fmt: skip

@@ -32,7 +32,13 @@ from .fields import (
     _int,
     _Model,
 )
-from .robot import check_joint_task, load_robot_cached, robot_defaults
+from .robot import (
+    check_joint_task,
+    load_robot_cached,
+    missing_limits,
+    robot_defaults,
+    robot_section_of,
+)
 from .sections import (
     _PAPER_DESCRIPTION,
     ActuatorSection,
@@ -152,7 +158,11 @@ class Scenario(_Model):
                 return [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
         if not closed_form:  # the closed form's per-joint fields: _cross_problems
             n = robot.n_dof
+            missing = missing_limits(self.robot.display_name, self.limits, robot)
+            problems.extend(missing)
             for sec, key in PER_JOINT_FIELDS:
+                if missing and (sec, key) == ("limits", "tau_max"):
+                    continue
                 v = getattr(getattr(self, sec), key)
                 if isinstance(v, tuple) and len(v) != n:
                     problems.append(
@@ -242,23 +252,22 @@ class Scenario(_Model):
         gives the paper's scenario) or a ``.urdf`` / ``.xml`` (MJCF) path, with every
         robot-dependent field from :func:`tdsmc.reference.robot_defaults`; ``overrides`` as
         for :meth:`with_overrides` (dotted paths with ``__``)."""
-        robot = str(robot)
-        suffix = Path(robot).suffix.lower()
-        if suffix == ".urdf":
-            sec: dict[str, Any] = {"urdf": str(Path(robot).expanduser().resolve())}
-        elif suffix in (".xml", ".mjcf"):
-            sec = {"mjcf": str(Path(robot).expanduser().resolve())}
-        elif suffix or "/" in robot:  # another file: the loader names what it expects
-            sec = {"urdf": robot}
-        else:
-            sec = {"model": robot}
-        if locked_joints:
-            sec["locked_joints"] = list(locked_joints)
-        sc = cls.from_dict({"robot": sec})
-        if sc.robot.model != "fara_at2":
-            d = robot_defaults(sc.robot)
-            sc = sc.model_copy(update={"name": d["name"], "description": d["description"]})
-        return sc.with_overrides(**overrides) if overrides else sc
+        sec = robot_section_of(robot, locked_joints)
+        items = {k.replace("__", "."): v for k, v in overrides.items()}
+        if sec.get("model") == "fara_at2":  # the paper's scenario
+            sc = cls.from_dict({"robot": sec})
+            return sc.with_overrides(items) if items else sc
+        # fields (not list entries) are set before validation: an override can give what the
+        early = {k: v for k, v in items.items() if not any(p.isdigit() for p in k.split("."))}
+        data: Any = {"robot": sec}  # robot cannot fill (the limits of a file that gives none)
+        for path, value in early.items():
+            data = _set_path(data, path.split("."), value, path)
+        sc = cls.from_dict(data)
+        d = robot_defaults(sc.robot)
+        update = _named_after(sc, cls.from_dict, sec, d, early) if early else d
+        sc = sc.model_copy(update={k: update[k] for k in ("name", "description") if k not in early})
+        late = {k: v for k, v in items.items() if k not in early}
+        return sc.with_overrides(late) if late else sc
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (lists, not tuples), TOML/JSON-shaped; ``from_dict`` inverts it.
@@ -376,7 +385,6 @@ class Scenario(_Model):
                 f"{self.robot.display_name!r}; use robot_info()"
             )
         return FaraAT2(elbow=self.robot.elbow)
-
 
 
 class _Bad:
@@ -551,6 +559,19 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
     else:
         out[prefix[:-1]] = d
     return out
+
+
+def _named_after(sc: Scenario, build, sec, d, early) -> dict[str, str]:
+    """Name and description of :meth:`Scenario.for_robot` with overrides: as ``with_overrides``
+    names them, from the robot's default scenario, or the overrides where there is none."""
+    try:
+        base = build({"robot": sec}).model_copy(update={k: d[k] for k in ("name", "description")})
+    except ScenarioError:
+        listed = "; ".join(f"{k} = {_show(v)}" for k, v in early.items())
+        return {"name": d["name"] + "+overrides", "description": f"{d['description']} Set: {listed}."}
+    if not _changes(sc, base):
+        return {"name": d["name"], "description": d["description"]}
+    return {"name": d["name"] + "+overrides", "description": describe_changes(sc, base=base)}
 
 
 def _changes(new: Scenario, old: Scenario) -> list[str]:

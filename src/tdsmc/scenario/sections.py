@@ -52,17 +52,19 @@ class TimeSection(_Model):
 
 
 def _bundled_names() -> tuple[str, ...]:
-    from ..robots.loader import BUNDLED
+    """Every robot name (the bundled ones and an installed example-robot-data's):
+    :func:`tdsmc.robots.loader.robot_names`, the lookup of every entry point."""
+    from ..robots.loader import robot_names
 
-    return tuple(BUNDLED)
+    return tuple(robot_names())
 
 
 class RobotSection(_Model):
     """``[robot]``: which manipulator (one of ``model``, ``urdf``, ``mjcf``), joints to lock and
     the FARA AT2's inverse-kinematics branch.
 
-    ``model`` names a bundled robot (``fara_at2``, ``panda``, ``ur5``); ``urdf`` / ``mjcf`` is a
-    path to a file (relative paths in a scenario file are relative to that file).
+    ``model`` names a bundled robot (``fara_at2``, ``panda``, ``ur5``) or a URDF of an installed
+    example-robot-data (``ur10_robot``, ``kinova``, ...); ``urdf`` / ``mjcf`` is a path to a file (relative paths in a scenario file are relative to that file).
     ``locked_joints`` removes joints from the model, each locked at 0 (clipped into its limits),
     in addition to a bundled robot's own locks (the Panda's fingers).
     ``end_effector`` names the frame whose origin follows a Cartesian ``[reference]`` (and
@@ -101,10 +103,16 @@ class RobotSection(_Model):
             )
         names = _bundled_names()
         if self.model is not None and self.model not in names:
+            from ..robots.loader import BUNDLED
+
             close = difflib.get_close_matches(self.model, names, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
+            more = len(names) - len(BUNDLED)
+            extra = (f" or one of the {more} URDFs of example-robot-data" if more
+                     else " (pip install 'tdsmc[robots]' adds example-robot-data's)")  # fmt: skip
             raise _Problems(
-                [(("model",), self.model, f"one of {', '.join(map(repr, names))}{hint}")]
+                [(("model",), self.model,
+                  f"one of {', '.join(map(repr, BUNDLED))}{extra}{hint}")]  # fmt: skip
             )
         return self
 

@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..plant import true_plant
-from ..robots import rbd as _rbd
+from ..plant import mujoco_true_plant
 from ..sensors import actuator_input_into, delayed_into, lag_step_means_into, measure_into
 from .inputs import LoopInputs, _alloc, _alloc_sensed, _random_stage_table
 from .loop import _state_status, control_sample_into_for
@@ -123,73 +122,10 @@ def _run_mujoco(li: LoopInputs, robot_params):
 
 
 def mujoco_robot_model(scenario, dt_engine: float):
-    """The MuJoCo model of the scenario's true plant: :func:`tdsmc.robots.loader.mujoco_model`
-    of its robot (RK4 at ``dt_engine``) with, when ``[uncertainty]`` changes the plant, the
-    inertial parameters of :func:`tdsmc.plant.true_plant` written into it: body ``i`` (moved by
-    joint ``i``) gets that model's mass, centre of mass and rotational inertia (principal axes),
-    the bodies welded to it none (they are merged into it, as Pinocchio merges fixed links),
-    and the armature. A forward-dynamics check on random states makes sure the two agree (to
-    1e-8), so that a robot whose MuJoCo body frames are not its joint frames is refused rather
-    than simulated wrong. MuJoCo's auto-reset is disabled (a blown-up run is reported as such,
-    :mod:`tdsmc.robots.mujoco_plant`).
-    """
-    import mujoco
-
-    from ..robots.loader import mujoco_model
-    from ..robots.mujoco_plant import disable_autoreset
-
-    robot = scenario.robot_info()
-    unc = scenario.uncertainty
-    m = disable_autoreset(mujoco_model(robot, timestep=dt_engine, integrator="RK4"))
-    if unc.plant_is_nominal:
-        return m
-    tp = true_plant(robot, unc)
-    bodies = [int(m.jnt_bodyid[j]) for j in range(m.njnt)]
-    eye = np.eye(3)
-    for i, b in enumerate(bodies):
-        for other in range(1, m.nbody):
-            if other != b and int(m.body_weldid[other]) == b:
-                m.body_mass[other] = 0.0
-                m.body_inertia[other] = 0.0
-        mass = float(tp.mass[i])
-        c = tp.lever[i] / mass
-        i_c = tp.inertia[i] - mass * ((c @ c) * eye - np.outer(c, c))
-        w, V = np.linalg.eigh(0.5 * (i_c + i_c.T))
-        if np.linalg.det(V) < 0:
-            V[:, 0] = -V[:, 0]
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(V).reshape(-1))
-        m.body_mass[b] = mass
-        m.body_ipos[b] = c
-        m.body_iquat[b] = quat
-        m.body_inertia[b] = w
-        if hasattr(m, "body_sameframe"):  # MuJoCo skips ipos/iquat when marked "same frame"
-            m.body_sameframe[b] = 0
-    m.dof_armature[:] = tp.armature
-    _check_mujoco_against_tree(m, tp, robot.source)
-    return m
-
-
-def _check_mujoco_against_tree(m, tree, source) -> None:
-    import mujoco
-
-    d = mujoco.MjData(m)
-    rb, work = tree.arrays(), _rbd.make_work(tree)
-    rng = np.random.default_rng(0)
-    n = tree.n_dof
-    out = np.empty(n)
-    for _ in range(5):
-        q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
-        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
-        mujoco.mj_forward(m, d)
-        _rbd.aba_into(rb, q, qd, tau, out, work)
-        err = np.abs(out - d.qacc).max() / max(1.0, np.abs(out).max())
-        if not err < 1e-8:
-            raise ValueError(
-                f"plant = 'mujoco': the [uncertainty] plant changes of {source!r} cannot be "
-                f"written into its MuJoCo model (forward dynamics differ by {err:.3g} relative); "
-                "use the closed-form plant"
-            )
+    """The MuJoCo model of the scenario's true plant (:func:`tdsmc.plant.mujoco_true_plant` of
+    its robot and ``[uncertainty]``, RK4 at ``dt_engine``). That it equals the compiled plant
+    was checked before the run, by :func:`tdsmc.resolve.preflight`."""
+    return mujoco_true_plant(scenario.robot_info(), scenario.uncertainty, dt_engine)
 
 
 def _run_mujoco_tree(li: LoopInputs, scenario):
