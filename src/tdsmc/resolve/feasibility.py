@@ -155,11 +155,13 @@ def feasibility_problems(sc, ref) -> list[str]:
         which = "true plant" if f.true_peak[i] >= f.nominal_peak[i] else "plant as described"
         peak, t = ((f.true_peak[i], f.true_t[i]) if which == "true plant"
                    else (f.nominal_peak[i], f.nominal_t[i]))  # fmt: skip
+        both = ("" if sc.uncertainty.plant_is_nominal else
+                f"; {f.nominal_peak[i]:.4g} as described, {f.true_peak[i]:.4g} on the true plant")  # fmt: skip
+        where = "" if sc.uncertainty.plant_is_nominal else f" on the {which}"
         out.append(
             f"limits.tau_max.{i}: got {f.tau_max[i]:g}; the reference needs |tau| = {peak:.4g} "
             f"on joint {f.joint_names[i]} ({peak / f.tau_max[i]:.3g} x its limit) at t = "
-            f"{t:.4g} s on the {which} (inverse dynamics M qdd + C qd + G of the reference; "
-            f"{f.nominal_peak[i]:.4g} as described, {f.true_peak[i]:.4g} on the true plant): no "
+            f"{t:.4g} s{where} (inverse dynamics M qdd + C qd + G of the reference{both}): no "
             "controller can follow it; expected a task within the torque limits (a smaller or "
             "slower [joint_reference] or [reference], a centre where gravity pulls less) or "
             "higher limits"
