@@ -68,27 +68,48 @@ def test_mujoco_plant_of_an_mjcf_arm_has_no_actuators_and_equals_the_compiled_pl
     """Menagerie-style position servos pulled every joint to q = 0: accelerations off by
     orders of magnitude, the run still 'ok'. Now the MuJoCo model has no actuator, tendon or
     equality, and both plants give the same run."""
-    import mujoco
-
-    from tdsmc import plant
-    from tdsmc.robots.loader import mujoco_removed
+    from tdsmc.robots.loader import sample_states
 
     for name in ("servo6", "tendon5"):
         robot = load_robot(MJCF / f"{name}.xml")
         m = mujoco_model(robot)
         assert (m.nu, m.ntendon, m.neq) == (0, 0, 0)
         assert not np.any(m.body_gravcomp)
-        diff, reason = plant.mujoco_plant_difference(m, robot.rbd, robot)
-        assert diff < 1e-10, reason
-        assert mujoco_removed(robot)["actuators"] == robot.n_dof
-    assert mujoco_removed(load_robot(MJCF / "tendon5.xml")) == {
-        "actuators": 5, "tendons": 1, "equality constraints": 1, "sensors": 1,
-        "bodies with gravity compensation": 2}  # fmt: skip
-    sc = short(Scenario.for_robot(MJCF / "position7.xml"))
+        import mujoco
+
+        d = mujoco.MjData(m)
+        for q, qd, _, tau in sample_states(robot, 10, 0):
+            d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+            mujoco.mj_forward(m, d)
+            want = robot.forward_dynamics(q, qd, tau)
+            assert np.abs(d.qacc - want).max() <= 1e-10 * max(1.0, np.abs(want).max())
+    sc = Scenario.for_robot(MJCF / "position7.xml").with_overrides(
+        {"time.duration_s": 0.3, "metrics.rmse_window_s": [0.0, 0.3]})  # fmt: skip
     a, b = (tdsmc.simulate(sc, "proposed", plant=p) for p in ("closed-form", "mujoco"))
     assert a.ok and b.ok
     np.testing.assert_allclose(b.rmse, a.rmse, rtol=0.02)
-    del mujoco
+    from tdsmc.robots.loader import mujoco_removed
+
+    assert mujoco_removed(load_robot(MJCF / "tendon5.xml")) == {
+        "actuators": 5, "tendons": 1, "equality constraints": 1, "sensors": 1,
+        "bodies with gravity compensation": 2}  # fmt: skip
+
+
+def test_locked_joints_of_an_mjcf_arm_on_the_mujoco_plant():
+    """Refused before ('not supported for the MuJoCo plant of an MJCF robot'); now the joint is
+    removed from MuJoCo's model, its motion at the locked value folded into its body, and the
+    plants agree (a hinge with its axis off the body's, a slide joint, angles in degrees)."""
+    from tdsmc import plant
+
+    for name, locks in (("position7", {"joint7": 0.4, "joint4": -1.0}), ("scara4", {"j3": -0.1}),
+                        ("motor6_degrees", {"a2": 0.5})):  # fmt: skip
+        robot = load_robot(MJCF / f"{name}.xml", locked_joints=locks)
+        diff, reason = plant.mujoco_plant_difference(mujoco_model(robot), robot.rbd, robot)
+        assert diff < 1e-10, (name, reason)
+    sc = short(Scenario.for_robot(MJCF / "position7.xml", locked_joints=["joint7"]))
+    a, b = (tdsmc.simulate(sc, "ctc", plant=p) for p in ("closed-form", "mujoco"))
+    assert a.ok and b.ok and a.q.shape[1] == 6
+    np.testing.assert_allclose(b.rmse, a.rmse, rtol=0.02)
 
 
 @pytest.mark.filterwarnings("ignore:.*settotalmass")

@@ -199,8 +199,9 @@ def simulate(
         "--robot",
         "-r",
         metavar="NAME|FILE",
-        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2) or a .urdf / .xml "
-        "(MJCF) file, on its default task.",
+        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2), a URDF name of an "
+        "installed example-robot-data (ur10_robot, kinova, ...) or a .urdf / .xml (MJCF) file, "
+        "on its default task.",
     ),
     out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
                            "replaced, one holding other files is refused)."),  # fmt: skip

@@ -298,7 +298,10 @@ def check_report(pf) -> tuple[list[str], str | None]:
     lines += [f"  {line}" for line in feasibility(sc, ref).lines()]
     if "mujoco" in pf.plants:
         removed = mujoco_removed(sc.robot_info()) if sc.robot.model != "fara_at2" else {}
-        what = ", ".join(f"{v} {k}" for k, v in removed.items())
+        singular = {"actuators": "actuator", "tendons": "tendon", "sensors": "sensor",
+                    "equality constraints": "equality constraint", "keyframes": "keyframe",
+                    "bodies with gravity compensation": "body with gravity compensation"}  # fmt: skip
+        what = ", ".join(f"{v} {singular.get(k, k) if v == 1 else k}" for k, v in removed.items())
         lines.append("MuJoCo plant: " + (f"the file's {what} removed (the controller's torque is "
                                          "applied as generalised force); " if removed else "")
                      + "its forward dynamics equal the compiled plant's")  # fmt: skip

@@ -540,8 +540,8 @@ def mujoco_model(robot: Robot, timestep: float = 0.0005, integrator: str = "RK4"
     * FARA AT2: :func:`tdsmc.robots.export.to_mjcf`.
     * URDF robots: :func:`mujoco_urdf` read by MuJoCo's URDF importer.
     * MJCF robots: the file without its actuators, tendons, equality constraints, sensors,
-      keyframes and gravity compensation (:func:`mujoco_removed` counts them); locked joints are
-      not supported there.
+      keyframes and gravity compensation (:func:`mujoco_removed` counts them); a locked joint
+      removed, its motion at the locked value folded into its body's placement.
 
     Then contacts, constraints, actuation, springs and dampers are disabled (fluid forces too),
     joint limits, damping, friction loss and stiffness are zeroed,
@@ -578,11 +578,6 @@ def mujoco_model(robot: Robot, timestep: float = 0.0005, integrator: str = "RK4"
                 f"{robot.source!r}: MuJoCo's URDF importer refused it ({_one_line(e)})"
             ) from None
     else:
-        if robot.locked_joints:
-            raise RobotError(
-                f"locked_joints = {sorted(robot.locked_joints)}: not supported for the MuJoCo "
-                "plant of an MJCF robot; expected none (edit the MJCF instead)"
-            )
         m = _mujoco_mjcf(robot)
     names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, k) for k in range(m.njnt))
     if m.nv != robot.n_dof or names != tuple(robot.joint_names):
@@ -645,11 +640,6 @@ def _mujoco_mjcf(robot: Robot):
     tree Pinocchio reads from the same file."""
     import mujoco
 
-    if robot.locked_joints:
-        raise RobotError(
-            f"locked_joints = {sorted(robot.locked_joints)}: not supported for the MuJoCo "
-            "plant of an MJCF robot; expected none (edit the MJCF instead)"
-        )
     where = f"MJCF {str(robot._mjcf_path)!r}"
     with _checks.captured_stderr(), _mujoco_quiet():
         try:
@@ -659,9 +649,49 @@ def _mujoco_mjcf(robot: Robot):
                     spec.delete(el)
             for body in spec.bodies:
                 body.gravcomp = 0.0
+            if robot.locked_joints:
+                _lock_mjcf_joints(spec, spec.compile(), robot.locked_joints, where)
             return spec.compile()
+        except RobotError:
+            raise
         except Exception as e:
             raise RobotError(f"{where}: MuJoCo could not compile it ({e})") from None
+
+
+def _lock_mjcf_joints(spec, full, locked: Mapping[str, float], where: str) -> None:
+    """Remove each locked joint from an MJCF's ``spec``, its motion at the locked value folded
+    into its body's placement (from the compiled ``full`` model: positions, orientations, axes
+    and ``ref`` as MuJoCo resolved them). A joint must be its body's only one."""
+    import mujoco
+
+    for name, v in locked.items():
+        j = mujoco.mj_name2id(full, mujoco.mjtObj.mjOBJ_JOINT, name)
+        b = int(full.jnt_bodyid[j])
+        bname = mujoco.mj_id2name(full, mujoco.mjtObj.mjOBJ_BODY, b)
+        if int(full.body_jntnum[b]) != 1 or not bname:
+            raise RobotError(
+                f"{where}: locked joint {name!r} shares its body with other joints (or the body "
+                "has no name): not supported for the MuJoCo plant; expected one joint per body"
+            )
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, full.body_quat[b])
+        R = R.reshape(3, 3)
+        axis, p = np.array(full.jnt_axis[j]), np.array(full.jnt_pos[j])
+        angle = float(v) - float(full.qpos0[full.jnt_qposadr[j]])  # MuJoCo's qpos - ref
+        body = spec.body(bname)
+        if full.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+            body.pos = full.body_pos[b] + R @ (axis * angle)
+            body.quat = full.body_quat[b]
+        else:
+            q_rot, R_rot = np.empty(4), np.empty(9)
+            mujoco.mju_axisAngle2Quat(q_rot, axis, angle)
+            mujoco.mju_quat2Mat(R_rot, q_rot)
+            body.pos = full.body_pos[b] + R @ (p - R_rot.reshape(3, 3) @ p)
+            quat = np.empty(4)
+            mujoco.mju_mulQuat(quat, full.body_quat[b], q_rot)
+            body.quat = quat
+        body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+        spec.delete(spec.joint(name))
 
 
 def sample_states(robot, n: int, seed: int):

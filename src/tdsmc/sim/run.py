@@ -24,7 +24,8 @@ def simulate(scenario="paper", controller="proposed", plant: str = "closed-form"
 
     ``scenario``: a :class:`~tdsmc.scenario.Scenario`, ``"paper"`` or a path to a TOML file.
     ``robot``: instead of a scenario, a bundled robot name (``"panda"``, ``"ur5"``,
-    ``"fara_at2"``) or a URDF / MJCF path: that robot's default scenario
+    ``"fara_at2"``), a URDF name of an installed example-robot-data (``"ur10_robot"``) or a
+    URDF / MJCF path: that robot's default scenario
     (:meth:`~tdsmc.scenario.Scenario.for_robot`). ``controller``: a registered name
     (``proposed``, ``ntsmc``, ``nftsmc``, ``gntsmc``, ``ctc``, ``pdg``; with the robot's default
     gains, :func:`tdsmc.gains.default_controller`) or a parameter object (a proposed
