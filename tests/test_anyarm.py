@@ -231,6 +231,12 @@ def test_unknown_urdf_limits_are_asked_for_never_the_papers(tmp_path):
         toml = tmp_path / "s.toml"
         toml.write_text(f'[robot]\nurdf = "{p}"\n[limits]\ntau_max = [30, 30, 5]\n')
         assert tdsmc.load_scenario(toml).limits.tau_max == (30.0, 30.0, 5.0)
+    limits = tmp_path / "limits.toml"
+    limits.write_text("[limits]\ntau_max = [30, 30, 5]\n")
+    out = _cli("simulate", "--robot", str(p), "--scenario", str(limits), "-c", "ctc",
+               "--duration", "2.2", "--out", str(tmp_path / "run"))  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "tau_max = [30.0, 30.0, 5.0]" in (tmp_path / "run" / "scenario.toml").read_text()
     body = (_link("l1") + _joint("j1", "base", "l1", limit='lower="-2" upper="2" effort="0" '
             'velocity="2"') + _link("l2") + _joint("j2", "l1", "l2"))  # fmt: skip
     with pytest.raises(ScenarioError, match=r"tau_max = \[T_j1, 30\]"):

@@ -75,5 +75,37 @@ def test_docs_table_is_the_measured_one(outcomes):
     text = DOC.read_text(encoding="utf-8")
     m = re.search(r"<!-- corpus:begin -->\n(.*?)<!-- corpus:end -->", text, re.S)
     assert m, "docs/robots.md has no corpus table"
-    want = "\n".join(_corpus.table_lines([outcomes[a.name] for a in _corpus.ARMS])) + "\n"
-    assert m.group(1) == want, "docs/robots.md's corpus table is stale: python scripts/robots_corpus.py"
+    want = _corpus.table_lines([outcomes[a.name] for a in _corpus.ARMS])
+    have = m.group(1).rstrip("\n").split("\n")
+    stale = "docs/robots.md's corpus table is stale: python scripts/robots_corpus.py"
+    assert len(have) == len(want), stale
+    for h, w in zip(have, want, strict=True):
+        assert _same_row(h, w), f"{stale}\n  doc:      {h}\n  measured: {w}"
+
+
+def _same_row(doc: str, measured: str) -> bool:
+    """Equal rows, but for the last digits a machine changes: the dynamics differences
+    (rounding error, columns 3 and 4) need only both be below 1e-10, the other numbers agree
+    to 2 % (3 significant digits as written)."""
+    if doc == measured:
+        return True
+    a, b = doc.split(" | "), measured.split(" | ")
+    if len(a) != len(b):
+        return False
+    for col, (x, y) in enumerate(zip(a, b, strict=True)):
+        if x == y:
+            continue
+        xs, ys = x.split(" / "), y.split(" / ")
+        if len(xs) != len(ys):
+            return False
+        for u, v in zip(xs, ys, strict=True):
+            try:
+                fu, fv = float(u), float(v)
+            except ValueError:
+                return False
+            if col in (3, 4):
+                if not (fu < 1e-10 and fv < 1e-10):
+                    return False
+            elif not abs(fu - fv) <= 0.02 * max(abs(fu), abs(fv)):
+                return False
+    return True

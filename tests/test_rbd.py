@@ -145,7 +145,7 @@ CONTINUOUS_URDF = """<?xml version="1.0"?>
     <origin xyz="0 0 0.1" rpy="0.1 0.2 0.3"/><axis xyz="0.3 0.4 0.866"/>
   </joint>
   <link name="l1"><inertial><origin xyz="0.1 0.02 0.0" rpy="0.3 0 0.1"/><mass value="2.0"/>
-    <inertia ixx="0.02" ixy="0.001" ixz="0.0" iyy="0.03" iyz="0.002" izz="0.01"/></inertial></link>
+    <inertia ixx="0.02" ixy="0.001" ixz="0.0" iyy="0.03" iyz="0.002" izz="0.015"/></inertial></link>
   <joint name="j2" type="revolute">
     <parent link="l1"/><child link="l2"/>
     <origin xyz="0.3 0 0" rpy="0 0.5 0"/><axis xyz="0 1 0"/>

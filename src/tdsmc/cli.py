@@ -199,9 +199,9 @@ def simulate(
         "--robot",
         "-r",
         metavar="NAME|FILE",
-        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2), a URDF name of an "
-        "installed example-robot-data (ur10_robot, kinova, ...) or a .urdf / .xml (MJCF) file, "
-        "on its default task.",
+        help="A bundled robot (panda, ur5, fara_at2), a URDF name of an installed "
+        "example-robot-data (ur10_robot, kinova, ...) or a .urdf / .xml (MJCF) file, on its "
+        "default task; with --scenario FILE (without [robot]) that file's fields on it.",
     ),
     out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
                            "replaced, one holding other files is refused)."),  # fmt: skip
@@ -224,9 +224,8 @@ def simulate(
         robot = None
     if not isinstance(params, str):
         params = None
-    if robot is not None and scenario != "paper":
-        problems.append("--robot: give either --scenario or --robot (its default task), not both")
-        sc = None
+    if robot is not None and scenario != "paper":  # the file's fields on the robot's defaults
+        sc = _collect(problems, load_scenario, scenario, robot)
     elif robot is not None:
         sc = _collect(problems, Scenario.for_robot, robot)
     else:

@@ -29,11 +29,14 @@ def _is_path(name_or_path: str | Path) -> bool:
     return "/" in name_or_path or "\\" in name_or_path or name_or_path.endswith(".toml")
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path, robot: str | Path | None = None) -> Scenario:
     """Load a shipped scenario by name (``"paper"``) or a TOML file by path.
 
     A string without a path separator and without a ``.toml`` suffix is a shipped name;
-    anything else is a path. Problems raise :class:`ScenarioError` prefixed by the file.
+    anything else is a path. ``robot`` (a name or a URDF / MJCF path, as for
+    :meth:`Scenario.for_robot`): the file's fields on that robot's defaults (``tdsmc simulate
+    --robot FILE --scenario limits.toml``); the file must then have no ``[robot]``. Problems
+    raise :class:`ScenarioError` prefixed by the file.
     """
     if isinstance(name_or_path, str) and not _is_path(name_or_path):
         path = scenario_dir() / f"{name_or_path}.toml"
@@ -99,6 +102,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             ],
             source=source,
         )
+    if robot is not None:
+        if "robot" in data:
+            raise ScenarioError([f"robot: got {_show(data['robot'])} in the file and "
+                                 f"{_show(str(robot))} besides; expected one of them"],
+                                source=source)  # fmt: skip
+        from .robot import robot_section_of
+
+        data["robot"] = robot_section_of(robot)
     _resolve_robot_paths(data, path.parent)
     if "name" not in data:
         # a partial file is not the paper: it is named after the file (ts.toml -> "ts")
