@@ -103,8 +103,14 @@ def test_scenario_file_with_a_relative_urdf_and_a_locked_joint(arms, tmp_path):
 
 
 def test_robot_and_scenario_together_is_bad_input(arms, tmp_path):
+    # the CLI takes a scenario file's fields onto --robot's defaults (issue 16); a missing file,
+    # or a file that names a robot too, is bad input
     r = runner.invoke(app, ["simulate", "--robot", "ur5", "-s", "x.toml", "-o", str(tmp_path)])
-    assert r.exit_code == 2 and "either --scenario or --robot" in r.output
+    assert r.exit_code == 2 and "x.toml: no such file" in r.output
+    both = tmp_path / "both.toml"
+    both.write_text('[robot]\nmodel = "panda"\n')
+    r = runner.invoke(app, ["simulate", "--robot", "ur5", "-s", str(both), "-o", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "expected one of them" in r.output
     with pytest.raises(ValueError, match="either a scenario or a robot"):
         tdsmc.simulate("x.toml", robot="ur5")
 

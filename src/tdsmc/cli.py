@@ -243,7 +243,9 @@ def simulate(
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
-        given = params is not None  # parameters; a name (or none: proposed) gets the defaults
+        # parameters (a file, or an object when called as a function: rerun) are used as given;
+        # a name, or none (proposed), gets the robot's default gains and J_bar
+        given = params is not None or not (controller is None or isinstance(controller, str))
         ctrl = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
     if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
         try:
