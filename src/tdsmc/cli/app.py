@@ -142,9 +142,10 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     path. Anything else raised by a command is a bug and keeps its traceback."""
     from ..controllers import ControllerError
     from ..io import OutputPathError
+    from ..robots import RobotError
     from ..scenario import ScenarioError
 
-    return (ScenarioError, ControllerError, OutputPathError, OSError)
+    return (ScenarioError, ControllerError, OutputPathError, RobotError, OSError)
 
 
 #: errno values of a write that failed for want of room or of a working disk (exit 1)

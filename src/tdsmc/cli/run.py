@@ -86,8 +86,9 @@ def simulate(
         "--robot",
         "-r",
         metavar="NAME|FILE",
-        help="Instead of --scenario: a bundled robot (panda, ur5, fara_at2) or a .urdf / .xml "
-        "(MJCF) file, on its default task.",
+        help="A bundled robot (panda, ur5, fara_at2), a URDF name of an installed "
+        "example-robot-data (ur10_robot, kinova, ...) or a .urdf / .xml (MJCF) file, on its "
+        "default task; with --scenario FILE (without [robot]) that file's fields on it.",
     ),
     out: str = _out_option(..., "Output folder (created; a folder holding an earlier run is "
                            "replaced, one holding other files is refused)."),  # fmt: skip
@@ -118,9 +119,8 @@ def simulate(
         robot = None
     if not isinstance(params, str):
         params = None
-    if robot is not None and scenario != "paper":
-        problems.append("--robot: give either --scenario or --robot (its default task), not both")
-        sc = None
+    if robot is not None and scenario != "paper":  # the file's fields on the robot's defaults
+        sc = _collect(problems, load_scenario, scenario, robot)
     elif robot is not None:
         sc = _collect(problems, Scenario.for_robot, robot)
     else:
@@ -138,13 +138,19 @@ def simulate(
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar
-        given = params is not None or not isinstance(controller, str)  # parameters, not a name
+        # parameters (a file, or an object when called as a function: rerun) are used as given;
+        # a name, or none (proposed), gets the robot's default gains and J_bar
+        given = params is not None or not (controller is None or isinstance(controller, str))
         ctrl = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
     if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
         try:
             ctrl.pack(sc.n_dof, sc.time.sample_time_s, sc.tau_max_array())
         except C.ControllerError as e:
             problems += [f"{params}: params.{ln.split('.', 1)[-1]}" for ln in str(e).splitlines()]
+    if sc is not None and ctrl is not None and not problems:  # the pre-flight, before any work
+        from ..resolve import preflight
+
+        _collect(problems, preflight, sc, ctrl, plant.value)
     problems += output_dir_problems(out, "--out")
     if problems:
         _bad_input(problems)
