@@ -114,13 +114,18 @@ def test_read_only_out_is_not_writable_everywhere(tmp_path, study_dir, command):
 
 
 def test_closed_pipe_ends_quietly(tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "tdsmc", "check", "paper"], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
-    first = proc.stdout.readline()
-    proc.stdout.close()  # as `| head -1` does: the later lines meet a closed pipe
+    # as `tdsmc check paper | head -1` once head has gone: every write meets a closed pipe.
+    # The reading end is closed before the command writes anything, so that the test does not
+    # depend on how much of the output fits in the pipe before the reader closes it.
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "tdsmc", "check", "paper"], env=_env(),
+                                stdout=w, stderr=subprocess.PIPE)  # fmt: skip
+    finally:
+        os.close(w)
     err = proc.stderr.read().decode()
     proc.wait(timeout=120)
-    assert first.startswith(b"paper: valid"), first
     assert err == "", err
     assert proc.returncode == 141, (proc.returncode, err)
 
