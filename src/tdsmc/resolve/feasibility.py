@@ -113,7 +113,12 @@ def _peak(tau: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a[k, np.arange(a.shape[1])], t[k]
 
 
-@functools.lru_cache(maxsize=64)
+#: scenarios whose feasibility is kept (a study's conditions are resolved when it is planned and
+#: again when they run: each is computed once for up to this many conditions)
+CACHE_SIZE = 1024
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
 def _feasibility_cached(sc) -> Feasibility:
     from ..reference import make_reference
 
@@ -122,8 +127,13 @@ def _feasibility_cached(sc) -> Feasibility:
 
 def feasibility(sc, ref=None) -> Feasibility:
     """The :class:`Feasibility` of scenario ``sc`` along its reference (``ref``, default the
-    scenario's, cached)."""
-    return _feasibility_cached(sc) if ref is None else _compute(sc, ref)
+    scenario's): computed once per scenario when ``ref`` is the scenario's own (cached)
+    reference, as the pre-flight's is, so that the runs of one scenario pay for it once."""
+    from ..reference import make_reference
+
+    if ref is None or ref is make_reference(sc):
+        return _feasibility_cached(sc)
+    return _compute(sc, ref)
 
 
 def _compute(sc, ref) -> Feasibility:
