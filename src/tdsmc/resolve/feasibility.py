@@ -119,7 +119,9 @@ CACHE_SIZE = 1024
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)
-def _feasibility_cached(sc) -> Feasibility:
+def _feasibility_cached(sc, stamp: int) -> Feasibility:
+    # ``stamp``: the robot file's modification time, as the robot's and the reference's caches
+    # are keyed (an edited file is a new robot)
     from ..reference import make_reference
 
     return _compute(sc, make_reference(sc))
@@ -130,9 +132,10 @@ def feasibility(sc, ref=None) -> Feasibility:
     scenario's): computed once per scenario when ``ref`` is the scenario's own (cached)
     reference, as the pre-flight's is, so that the runs of one scenario pay for it once."""
     from ..reference import make_reference
+    from ..scenario.robot import _file_stamp
 
     if ref is None or ref is make_reference(sc):
-        return _feasibility_cached(sc)
+        return _feasibility_cached(sc, _file_stamp(sc.robot.urdf or sc.robot.mjcf))
     return _compute(sc, ref)
 
 
