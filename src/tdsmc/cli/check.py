@@ -4,30 +4,10 @@ from __future__ import annotations
 
 import typer
 
-from .app import (  # noqa: F401
-    EXIT_BAD_INPUT,
-    EXIT_BROKEN_PIPE,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
-    EXIT_RUN_FAILED,
-    Plant,
+from .app import (
     PlantChoice,
-    _apply_overrides,
-    _bad_input,
-    _collect,
-    _command_line,
     _fail,
-    _figure_error,
     _guard,
-    _has_none,
-    _input_errors,
-    _mark_compiled,
-    _os_message,
-    _out_option,
-    _say_interrupted,
-    _say_written,
-    _simulating_text,
-    _version,
     app,
 )
 

@@ -8,30 +8,12 @@ from pathlib import Path
 
 import typer
 
-from .app import (  # noqa: F401
-    EXIT_BAD_INPUT,
-    EXIT_BROKEN_PIPE,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
+from .app import (
     EXIT_RUN_FAILED,
-    Plant,
-    PlantChoice,
-    _apply_overrides,
     _bad_input,
-    _collect,
-    _command_line,
-    _fail,
-    _figure_error,
     _guard,
-    _has_none,
-    _input_errors,
-    _mark_compiled,
-    _os_message,
     _out_option,
-    _say_interrupted,
     _say_written,
-    _simulating_text,
-    _version,
     app,
 )
 
