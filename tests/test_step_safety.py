@@ -327,7 +327,8 @@ def test_baselines_saturate_too(name):
 
 #: one positive gain per controller class (a per-joint one: a number or one per joint)
 GAIN = {"proposed": "m7", "ntsmc": "kappa1", "nftsmc": "kappa2", "gntsmc": "L", "ctc": "Kp",
-        "pdg": "Kd", "adaptive_tde": "m7", "adaptive_s": "m7", "adaptive_gain": "m7", "ppc": "m7"}
+        "pdg": "Kd", "adaptive_tde": "m7", "adaptive_s": "m7", "adaptive_gain": "m7", "ppc": "m7",
+        "scheduled_tde": "m7"}
 
 
 @pytest.mark.parametrize("name", list(REGISTRY))

@@ -59,6 +59,7 @@ __all__ = [
     "TORQUE_GAINS",
     "adaptive_bounds",
     "check_j_bar",
+    "check_scheduled",
     "choose_j_bar",
     "default_controller",
     "gain_scale",
@@ -74,7 +75,8 @@ TORQUE_GAINS: dict[str, tuple[str, ...]] = {
     "proposed": ("zeta_bar", "xi_bar", "m7", "m8", "dW_bar"),
     "pdg": ("Kp", "Kd"),
 }
-for _name in ("adaptive_tde", "adaptive_s", "adaptive_gain", "ppc"):  # controllers.adaptive
+# the extended laws (controllers.adaptive, controllers.scheduled) share the proposed law's gains
+for _name in ("adaptive_tde", "adaptive_s", "adaptive_gain", "ppc", "scheduled_tde"):
     TORQUE_GAINS[_name] = TORQUE_GAINS["proposed"]
 #: samples of the reference used by :func:`mass_along_reference` (every ``K * stride`` s)
 REFERENCE_STRIDE = 10
@@ -200,6 +202,38 @@ def check_j_bar(scenario, J_bar, ref=None) -> tuple[float, float]:
         raise ControllerError(
             f"ProposedParams.J_bar: got {list(J_bar)}; expected ||I - M(q)^-1 J_bar|| < 1 on the "
             f"whole reference (the TDE condition), but it is {worst:.4g} at t = {t[k]:.4g} s"
+        )
+    return worst, float(t[k])
+
+
+def scheduled_condition(Ms_true: np.ndarray, Ms_model: np.ndarray, beta: float) -> tuple[float, int]:
+    """``(worst, index)``: the largest ``max_i |1 - lambda_i(M(q)^-1 J(q))|`` with ``J = beta
+    M0(q)`` (:mod:`tdsmc.controllers.scheduled`) over pairs of true and nominal mass matrices
+    (shape (m, n, n) each): the TDE condition of a configuration-dependent ``J_bar``. The
+    eigenvalues are those of the symmetric ``L^-1 J L^-T``, ``M = L L^T``."""
+    L = np.linalg.cholesky(np.asarray(Ms_true, dtype=np.float64))
+    Li = np.linalg.inv(L)
+    S = beta * (Li @ np.asarray(Ms_model, dtype=np.float64) @ np.swapaxes(Li, 1, 2))
+    lam = np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2)))
+    vals = np.max(np.abs(1.0 - lam), axis=1)
+    k = int(np.argmax(vals))
+    return float(vals[k]), k
+
+
+def check_scheduled(scenario, beta: float, ref=None) -> tuple[float, float]:
+    """``(worst, t_worst)`` of :func:`scheduled_condition` on the scenario's true plant along
+    its reference, the nominal model being the robot as described times
+    ``uncertainty.inertia_scale`` (what the loop hands the law); raises
+    :class:`~tdsmc.controllers.ControllerError` when it is >= 1."""
+    t, Ms_true = mass_along_reference(scenario, ref)
+    _, Ms_model = mass_along_reference(scenario, ref, true_plant=False)
+    s_m = float(scenario.uncertainty.inertia_scale)
+    worst, k = scheduled_condition(Ms_true, s_m * Ms_model, beta)
+    if not worst < 1.0:
+        raise ControllerError(
+            f"ScheduledTDEParams.beta: got {beta!r}; expected max |1 - lambda(M(q)^-1 beta M0(q))|"
+            f" < 1 on the whole reference (the TDE condition, M0 = {s_m:g} M as described), but "
+            f"it is {worst:.4g} at t = {t[k]:.4g} s"
         )
     return worst, float(t[k])
 

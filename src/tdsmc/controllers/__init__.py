@@ -26,6 +26,7 @@ from .nftsmc import NFTSMCParams
 from .ntsmc import NTSMCParams
 from .pdg import PDGParams
 from .proposed import ProposedParams
+from .scheduled import ScheduledTDEParams
 from .search import SearchSpace
 
 #: name -> parameter class, in the paper's order (ctc, pdg and the extended laws of
@@ -65,7 +66,8 @@ def register(params_cls: type[ControllerParams], *, replace: bool = False):
 
 
 for _cls in (ProposedParams, NTSMCParams, NFTSMCParams, GNTSMCParams, CTCParams, PDGParams,
-             AdaptiveTDEParams, AdaptiveSlidingParams, AdaptiveGainParams, PPCParams):
+             AdaptiveTDEParams, AdaptiveSlidingParams, AdaptiveGainParams, PPCParams,
+             ScheduledTDEParams):  # fmt: skip
     register(_cls)
 
 
@@ -104,6 +106,7 @@ __all__ = [
     "NTSMCParams",
     "PDGParams",
     "ProposedParams",
+    "ScheduledTDEParams",
     "SearchSpace",
     "StepInputError",
     "StepOutputError",

@@ -20,6 +20,7 @@ from ..controllers import (
     ExtendedParams,
     PPCParams,
     ProposedParams,
+    ScheduledTDEParams,
     resolve,
 )
 
@@ -44,6 +45,8 @@ def controller_for(scenario, controller) -> ControllerParams:
         ctrl = adaptive_box(scenario, ctrl)
     if isinstance(ctrl, PPCParams):
         _check_funnel(scenario, ctrl)
+    if isinstance(ctrl, ScheduledTDEParams):
+        _checked_scheduled(scenario, float(ctrl.beta))
     return ctrl
 
 
@@ -106,6 +109,11 @@ def _checked_box(scenario, J_min, J_max):
 @functools.lru_cache(maxsize=64)
 def _checked_j_bar(scenario, J_bar):
     return gains.check_j_bar(scenario, J_bar)
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_scheduled(scenario, beta):
+    return gains.check_scheduled(scenario, beta)
 
 
 @functools.lru_cache(maxsize=64)

@@ -1,0 +1,185 @@
+"""The scheduled TDE gain ``J_bar(q) = beta M0(q)`` (``scheduled_tde``, docs/adaptive.md section 6)
+against the constant-J_bar law: accuracy, the choice of its default ``beta``, the corpus of
+arms, and the cost of a step.
+
+    python benchmarks/bench_scheduled.py [--skip-corpus] [--json]
+
+1. Accuracy (not timed), the cases of benchmarks/bench_adaptive.py: the Panda and the UR5 on
+   their default 20 s tasks with 10 % heavier links and the default disturbance, the FARA AT2
+   on the paper's scenario; ideal sensing and with sensors (a 2^20-count encoder, velocity by
+   finite differences). Worst-joint RMSE over 2-20 s of ``proposed`` (the robot's default gains
+   and J_bar) and of ``scheduled_tde`` with the same gains, for beta = 0.3, 0.5, 0.7 (the
+   default) and 1. Targets (issue): 10x below the constant law on the Panda and the UR5; on
+   the FARA AT2 no worse than 1.2x.
+2. The corpus of docs/robots.md (tests/_corpus.py: each arm as a user takes it, 2 s default
+   task, RMSE over 1-2 s, closed-form plant): ``ctc``, ``proposed`` and ``scheduled_tde`` with
+   default settings. Target: 1e-3 rad wherever ``ctc`` tracks to 2e-2.
+3. Step cost: the compiled kernels alone on ready arrays (median of N calls), ``scheduled_tde``
+   against ``proposed`` on the paper's robot and on the Panda; ``scheduled_tde`` needs the
+   inertia matrix of the measured configuration, so its figure is also given with one CRBA
+   (``tdsmc.robots.rbd.crba_into``) added, as the loop does it. Target: at most 1.5x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from _common import add_json_argument, print_header, verdict, write_json
+
+BETAS = (0.3, 0.5, 0.7, 1.0)
+
+
+def _rmse(r) -> float | None:
+    """The worst joint's RMSE, None when the run did not give one (diverged: JSON is strict)."""
+    w = float(np.max(r.rmse))
+    return w if np.isfinite(w) else None
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _cases():
+    from tdsmc.scenario import Scenario
+
+    for robot in ("fara_at2", "panda", "ur5"):
+        sc = Scenario.for_robot(robot)
+        if robot != "fara_at2":
+            sc = sc.with_overrides({"uncertainty.link_mass_scale": 1.1,
+                                    "uncertainty.link_inertia_scale": 1.1})  # fmt: skip
+        sensed = sc.with_overrides({"sensors.encoder_counts_per_rev": 2**20,
+                                    "sensors.velocity_source": "finite_difference"})  # fmt: skip
+        yield robot, "ideal", sc
+        yield robot, "sensors", sensed
+
+
+def _fmt(x, spec=".3g") -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def accuracy() -> dict:
+    import tdsmc
+    from tdsmc.resolve import controller_for
+
+    out = {}
+    for robot, tag, sc in _cases():
+        base = tdsmc.simulate(sc, "proposed")
+        b = float(np.max(base.rmse))
+        row = {"proposed": {"status": base.status, "rmse_worst": b}}
+        default = controller_for(sc, "scheduled_tde")
+        for beta in BETAS:
+            r = tdsmc.simulate(sc, default.model_copy(update={"beta": beta}))
+            w = _rmse(r)
+            row[f"beta={beta:g}"] = {"status": r.status, "rmse_worst": w,
+                                     "gain": b / w if w else None}  # fmt: skip
+        out[f"{robot}/{tag}"] = row
+        print(f"{robot:9s} {tag:8s} proposed {b:.3g}  " + "  ".join(
+            f"beta {beta:g}: {_fmt(row[f'beta={beta:g}']['rmse_worst'])} "
+            f"({_fmt(row[f'beta={beta:g}']['gain'], '.2f')}x)" for beta in BETAS), flush=True)  # fmt: skip
+    from tdsmc.controllers import ScheduledTDEParams
+
+    beta_d = ScheduledTDEParams.model_fields["beta"].default
+    d = f"beta={beta_d:g}"
+    pu = min(out[f"{r}/ideal"][d]["gain"] or 0.0 for r in ("panda", "ur5"))
+    fa = out["fara_at2/ideal"][d]["gain"] or 0.0
+    print(f"default beta {beta_d:g}: Panda/UR5 at least {pu:.1f}x better (target 10x) "
+          f"{verdict(pu >= 10.0)}; FARA AT2 {1 / fa if fa else float('inf'):.2f}x the constant law's RMSE (limit 1.2x) "
+          f"{verdict(fa > 0 and 1 / fa <= 1.2)}")  # fmt: skip
+    return out
+
+
+def corpus() -> dict:
+    import tdsmc
+    from tdsmc.scenario import Scenario
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    import _corpus
+
+    out = {}
+    for arm in _corpus.ARMS:
+        try:
+            locks = _corpus._locks(arm.source, arm.keep)
+            sc = Scenario.for_robot(arm.source, locked_joints=locks,
+                                    time__duration_s=_corpus.DURATION_S,
+                                    metrics__rmse_window_s=list(_corpus.WINDOW_S))  # fmt: skip
+            row = {}
+            for c in ("ctc", "proposed", "scheduled_tde"):
+                r = tdsmc.simulate(sc, c)
+                row[c] = {"status": r.status, "rmse_worst": _rmse(r)}
+        except Exception as exc:  # noqa: BLE001 - a refused arm is a row too
+            row = {"refused": str(exc).splitlines()[0][:160]}
+        out[arm.name] = row
+        print(f"{arm.name:28s} " + ("refused" if "refused" in row else "  ".join(
+            f"{c} {_fmt(v['rmse_worst'])} {v['status']}" for c, v in row.items())), flush=True)  # fmt: skip
+    judged = {k: v for k, v in out.items()
+              if "ctc" in v and v["ctc"]["status"] == "ok" and v["ctc"]["rmse_worst"] <= 2e-2}  # fmt: skip
+    met = [k for k, v in judged.items()
+           if v["scheduled_tde"]["status"] == "ok" and v["scheduled_tde"]["rmse_worst"] <= 1e-3]  # fmt: skip
+    missed = sorted(set(judged) - set(met))
+    print(f"arms where ctc tracks to 2e-2: {len(judged)}; scheduled_tde to 1e-3 on {len(met)} "
+          f"{verdict(not missed)}" + (f"; not on: {', '.join(missed)}" if missed else ""))
+    return {"arms": out, "judged": len(judged), "met": len(met), "missed": missed}
+
+
+def step_cost(calls: int) -> dict:
+    from bench_step import per_call
+    from tdsmc.reference import make_reference
+    from tdsmc.resolve import controller_for
+    from tdsmc.robots import rbd
+    from tdsmc.scenario import Scenario
+
+    res = {}
+    for robot in ("fara_at2", "panda"):
+        sc = Scenario.for_robot(robot)
+        ref = make_reference(sc)
+        n, K, tau_max = sc.n_dof, sc.time.sample_time_s, sc.tau_max_array()
+        k = 1000
+        q = ref.q[k] + 1e-3 * np.sin(np.arange(n))
+        qd = ref.qd[k] + 1e-2 * np.cos(np.arange(n))
+        r = (ref.q[k].copy(), ref.qd[k].copy(), ref.qdd[k].copy())
+        info = sc.robot_info()
+        rb, work = info.rbd.arrays(), rbd.make_work(info.rbd)
+        M0 = np.empty((n, n))
+        rbd.crba_into(rb, np.ascontiguousarray(q), M0, work)
+        h0 = np.zeros(n)
+        row = {}
+        for ctrl in (controller_for(sc, "proposed"), controller_for(sc, "scheduled_tde")):
+            kern = type(ctrl).kernel
+            p = ctrl.pack(n, K, tau_max)
+            st = ctrl.init(n)
+            tau, io = np.empty(n), np.empty((len(ctrl.internals), n))
+            for j in range(6):
+                kern(p, st, j * K, q, qd, *r, M0, h0, tau, io)
+            t_k = float(np.median(per_call(lambda: kern(p, st, 1.0, q, qd, *r, M0, h0, tau, io), calls)))  # noqa: B023
+            row[ctrl.name] = t_k
+        t_m = float(np.median(per_call(lambda: rbd.crba_into(rb, q, M0, work), calls)))  # noqa: B023
+        row["crba"] = t_m
+        row["ratio_kernel"] = row["scheduled_tde"] / row["proposed"]
+        row["ratio_with_crba"] = (row["scheduled_tde"] + t_m) / row["proposed"]
+        res[robot] = row
+        print(f"{robot:9s} kernel: proposed {row['proposed'] * 1e9:6.0f} ns, scheduled_tde "
+              f"{row['scheduled_tde'] * 1e9:6.0f} ns ({row['ratio_kernel']:.2f}x); one CRBA "
+              f"{t_m * 1e9:6.0f} ns: with it {row['ratio_with_crba']:.2f}x (target <= 1.5x) "
+              f"{verdict(row['ratio_with_crba'] <= 1.5)}")  # fmt: skip
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--calls", type=int, default=20000, help="timed calls per step figure")
+    ap.add_argument("--skip-corpus", action="store_true", help="not the corpus of arms")
+    ap.add_argument("--skip-accuracy", action="store_true", help="not the three bundled arms")
+    add_json_argument(ap, "bench_scheduled")
+    args = ap.parse_args()
+    print_header("bench_scheduled: J_bar(q) = beta M0(q) against the constant-J_bar law")
+    out = {"step": step_cost(args.calls)}
+    if not args.skip_accuracy:
+        out["accuracy"] = accuracy()
+    if not args.skip_corpus:
+        out["corpus"] = corpus()
+    write_json(args, "bench_scheduled", out)
+
+
+if __name__ == "__main__":
+    main()
