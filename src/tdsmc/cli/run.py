@@ -25,23 +25,10 @@ from .app import (
     _simulating_text,
     _version,
     app,
+    controller_names_help,
 )
 
-
-def _controller_help() -> str:
-    """The registered names (the registry, not a list kept here): the paper's, ours, then the
-    laws beyond the paper (docs/adaptive.md)."""
-    from ..controllers import REGISTRY
-
-    names = list(REGISTRY)
-    ours = [n for n in ("ctc", "pdg") if n in names]
-    beyond = [n for n in names if n != "proposed" and n not in ("ntsmc", "nftsmc", "gntsmc")
-              and n not in ours]  # fmt: skip
-    return (f"proposed (default), ntsmc, nftsmc, gntsmc, {', '.join(ours)}, or beyond the paper "
-            f"(docs/adaptive.md): {', '.join(beyond)}.")  # fmt: skip
-
-
-_CONTROLLER_HELP = _controller_help()
+_CONTROLLER_HELP = controller_names_help()
 
 
 @app.command(short_help="One closed-loop simulation, written to a folder.")

@@ -15,6 +15,7 @@ from .app import (
     _out_option,
     _say_written,
     app,
+    controller_names_help,
 )
 from .run import simulate
 
@@ -29,8 +30,9 @@ def tune(
         "--controller",
         "-c",
         metavar="NAME|all",
-        help="A controller with a search space (proposed, ntsmc, nftsmc, gntsmc, ctc, pdg), or "
-        "'all': the study's controllers (else the paper's four), one sub-folder each.",
+        help="A controller with a search space (every registered one has one): "
+        + controller_names_help().replace(" (default)", "")
+        + " Or 'all': the study's controllers (else the paper's four), one sub-folder each.",
     ),
     scenario: str = typer.Option(
         None,
