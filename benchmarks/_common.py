@@ -115,8 +115,9 @@ def write_json(args, name: str, figures: dict) -> None:
     }
     path = args.json
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    text = json.dumps(payload, indent=1, allow_nan=False) + "\n"  # strict: fails before any file
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w") as f:
-        f.write(json.dumps(payload, indent=1, allow_nan=False) + "\n")
+        f.write(text)
     os.replace(tmp, path)
     print(f"figures written to {path}")
