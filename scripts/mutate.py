@@ -53,6 +53,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: source file -> the tests that should notice a change in it (kept fast: no slow marks)
 _CTRL_TESTS = ["tests/test_controllers.py", "tests/test_baselines.py", "tests/test_proposed.py"]
+_ROBOT_TESTS = [
+    "tests/test_pinned_robots.py",
+    "tests/test_robots.py::test_payload_adds_its_gravity_and_inertia",
+    "tests/test_robots.py::test_locked_joints_give_the_submatrices",
+    "tests/test_robots.py::test_bad_locked_joints",
+]
 TARGETS: dict[str, list[str]] = {
     "src/tdsmc/metrics.py": ["tests/test_metrics_pinned.py"],
     "src/tdsmc/verdicts.py": ["tests/test_verdicts.py"],
@@ -73,6 +79,15 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
+    # robots/ (issue 19): pinned against scipy.spatial.transform and Pinocchio on small arms;
+    # the fast tests only (the kernels run in pure Python here)
+    "src/tdsmc/robots/urdf.py": ["tests/test_pinned_urdf.py"],
+    "src/tdsmc/robots/_linalg.py": ["tests/test_pinned_urdf.py", "tests/test_pinned_ik.py"],
+    "src/tdsmc/robots/loader.py": _ROBOT_TESTS,
+    "src/tdsmc/robots/checks.py": ["tests/test_pinned_robots.py"],
+    "src/tdsmc/robots/robot.py": _ROBOT_TESTS,
+    "src/tdsmc/robots/ik.py": ["tests/test_pinned_ik.py"],
+    "src/tdsmc/robots/rbd.py": ["tests/test_pinned_rbd.py", "tests/test_pinned_robots.py"],
 }
 
 _CMP = {
