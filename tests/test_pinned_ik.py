@@ -396,3 +396,20 @@ def test_solve_path_argument_checks(arm):
     assert one.ok
     empty = ik.solve_path(arm, t[:0], x[:0], xd[:0], xdd[:0])
     assert empty.ok and empty.q.shape == (0, 5) and math.isnan(empty.worst_residual_m)
+
+
+def test_ur5_home_is_the_documented_posture():
+    """The UR5 rests upper arm up, elbow at 90 degrees, tool pointing down (HOME_POSTURES)."""
+    ur5 = tdsmc.load_robot("ur5")
+    r = ik.rest_posture(ur5)
+    R, _ = ur5.fk_pose(r)
+    np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-6)  # the tool's z axis down
+    shoulder = ur5.fk(r, "upper_arm_link")
+    elbow = ur5.fk(r, "forearm_link")
+    wrist = ur5.fk(r, "wrist_1_link")
+    up = elbow - shoulder
+    fore = wrist - elbow
+    # the upper arm vertical, up (0.425 m; the links' side offsets are along y)
+    assert abs(up[0]) < 1e-9 and up[2] == pytest.approx(0.425, abs=1e-9)
+    # the forearm horizontal (0.392 m): the elbow at 90 degrees
+    assert abs(fore[2]) < 1e-9 and abs(fore[0]) == pytest.approx(0.39225, abs=1e-9)

@@ -703,10 +703,11 @@ _MJCF = """<mujoco model="m2">{option}
 <inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.02 0.02"/>
 <body name="b2" pos="0.3 0 0" quat="0.9 0.1 0.3 0.2"><joint name="h2" type="hinge" axis="0 1 0" range="-2 2" ref="0.3"/>
 <inertial pos="0.1 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"/>
-<body name="b3" pos="0.2 0 0"><joint name="s3" type="slide" axis="1 0 0" range="-0.1 0.1"/>
+<body name="b3" pos="0.2 0 0" gravcomp="1"><joint name="s3" type="slide" axis="1 0 0" range="-0.1 0.1" damping="0.5" frictionloss="0.2" stiffness="3" armature="0.01"/>
 <inertial pos="0.05 0 0" mass="0.3" diaginertia="0.001 0.001 0.001"/></body></body></body></worldbody>
 <actuator><motor joint="h1" gear="2" ctrlrange="-5 5"/><motor name="m2" joint="h2" ctrlrange="-1 1"/></actuator>
 <sensor><jointpos joint="h1"/></sensor>
+<keyframe><key name="k" qpos="0 0 0"/></keyframe>
 </mujoco>"""
 
 
@@ -719,7 +720,16 @@ def test_mjcf_gravity_option_and_flag(tmp_path):
     np.testing.assert_array_equal(robot.gravity_vector, [0.0, -3.0, -1.5])
     assert robot.name == "m2" and robot.format == "mjcf"
     np.testing.assert_array_equal(robot.effort_limit, [10.0, 1.0, math.inf])
-    assert loader.mujoco_removed(robot) == {"actuators": 2, "sensors": 1}
+    assert loader.mujoco_removed(robot) == {"actuators": 2, "sensors": 1, "keyframes": 1,
+                                            "bodies with gravity compensation": 1}  # fmt: skip
+    m = loader.mujoco_model(robot)
+    for name in ("dof_damping", "dof_frictionloss", "jnt_stiffness", "jnt_limited", "body_gravcomp"):
+        assert not np.any(getattr(m, name)), name
+    assert m.nu == 0 and m.nkey == 0 and m.nsensor == 0
+    np.testing.assert_array_equal(m.dof_armature, robot.rbd.armature)
+    assert robot.rbd.armature[2] == 0.01
+    assert m.opt.density == 0.0 and m.opt.viscosity == 0.0 and not np.any(m.opt.wind)
+    assert not m.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_OVERRIDE)
     p.write_text(_MJCF.format(option='<option gravity="0 -3 -1.5"><flag gravity="disable"/></option>'))
     np.testing.assert_array_equal(load_robot(p).gravity_vector, [0.0, 0.0, 0.0])
     p.write_text(_MJCF.format(option='<option><flag gravity="enable"/></option>'))
@@ -751,3 +761,109 @@ def test_mjcf_locked_joint_mujoco_plant_matches_pinocchio(tmp_path, locked):
     mujoco.mj_fullM(m, d, M)
     np.testing.assert_allclose(M, robot.mass_matrix(q), atol=1e-10)
     np.testing.assert_allclose(d.qfrc_bias, robot.bias(q, qd), atol=1e-10)
+
+
+def test_bundled_home_postures_are_the_upstream_srdf_default():
+    """The Panda's documented home (BundledRobot.home, the default joint task's centre) and the
+    IK's rest posture are the "default" group state of example-robot-data's panda.srdf."""
+    from tdsmc.robots import ik
+
+    home = dict(loader.BUNDLED["panda"].home)
+    assert home == ik.HOME_POSTURES["panda"]
+    assert loader.BUNDLED["ur5"].home is None and loader.BUNDLED["fara_at2"].home is None
+    d = loader.example_robot_data_dir()
+    if d is None:
+        pytest.skip("example-robot-data is not installed (the SRDF to compare with)")
+    srdf = ET.parse(d / "panda_description" / "srdf" / "panda.srdf").getroot()
+    (state,) = [g for g in srdf.iter("group_state") if g.get("name") == "default"]
+    upstream = {j.get("name"): float(j.get("value")) for j in state.iter("joint")
+                if j.get("name").startswith("panda_joint")}  # fmt: skip
+    assert home == upstream
+    panda = load_robot("panda")
+    assert tuple(home) == panda.joint_names
+    assert np.all(panda.position_lower < list(home.values()))
+    assert np.all(list(home.values()) < panda.position_upper)
+
+
+_CLASH = """<?xml version="1.0"?>
+<robot name="so">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0.1 0.2 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="5" velocity="3"/></joint>
+  <link name="l1"><inertial><origin xyz="0.05 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.2 0 0" rpy="0 0.3 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="5" velocity="3"/></joint>
+  <link name="l2"><inertial><origin xyz="0.05 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="gripper" type="revolute"><parent link="l2"/><child link="gripper"/>
+    <origin xyz="0.15 0.02 0" rpy="0.4 -0.2 0.6"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="5" velocity="3"/></joint>
+  <link name="gripper"><inertial><origin xyz="0.03 0 0"/><mass value="0.2"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="tip_joint" type="fixed"><parent link="gripper"/><child link="tip"/>
+    <origin xyz="0.05 0 0.01"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("value", [0.0, 0.6])
+def test_locked_joint_named_like_its_link(tmp_path, value):
+    """A locked joint that shares its name with a link (the SO-100's "gripper"): the reduced
+    model keeps every frame name, and each frame is where the full model puts it with the
+    joint at its locked value."""
+    p = tmp_path / "so.urdf"
+    p.write_text(_CLASH)
+    full = pin.buildModelFromUrdf(str(p))
+    assert sum(f.name == "gripper" for f in full.frames) == 2
+    robot = load_robot(p, {"gripper": value}, ee_frame="tip")
+    assert robot.joint_names == ("j1", "j2") and robot.locked_joints == {"gripper": value}
+    pm = robot.pin_model
+    assert not any("#" in f.name for f in pm.frames)
+    assert not any("#" in n for n in pm.names)
+    assert sorted(f.name for f in pm.frames) == sorted(f.name for f in full.frames)
+    q = np.array([0.3, -0.7])
+    dfull = full.createData()
+    qf = pin.neutral(full)
+    qf[:3] = [0.3, -0.7, value]
+    pin.framesForwardKinematics(full, dfull, qf)
+    d = pm.createData()
+    pin.framesForwardKinematics(pm, d, q)
+    for i, f in enumerate(pm.frames):
+        j = [k for k, g in enumerate(full.frames) if g.name == f.name and (
+            g.type == f.type or {g.type, f.type} == {pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT})]  # fmt: skip
+        assert j, f.name
+        np.testing.assert_allclose(d.oMf[i].translation, dfull.oMf[j[0]].translation, atol=1e-14)
+        np.testing.assert_allclose(d.oMf[i].rotation, dfull.oMf[j[0]].rotation, atol=1e-14)
+    np.testing.assert_allclose(robot.fk(q), dfull.oMf[full.getFrameId("tip")].translation, atol=1e-14)
+    np.testing.assert_allclose(robot.fk(q, "gripper"),
+                               dfull.oMf[full.getFrameId("gripper", pin.FrameType.BODY)].translation,
+                               atol=1e-14)  # fmt: skip
+    # the unlocked model still has the joint, under its own name
+    free = load_robot(p, ee_frame="tip")
+    assert free.joint_names == ("j1", "j2", "gripper")
+
+
+def test_bundled_robot_names_and_frames():
+    ur5 = load_robot("ur5")
+    assert ur5.name == "ur5" and ur5.source == "ur5" and ur5.ee_frame == "tool0"
+    mine = load_robot("ur5", name="mine", ee_frame="wrist_3_link")
+    assert mine.name == "mine" and mine.source == "ur5" and mine.ee_frame == "wrist_3_link"
+    panda = load_robot("panda", name="p")
+    assert panda.name == "p" and panda.ee_frame == "panda_hand_tcp"
+    assert set(panda.locked_joints) == {"panda_finger_joint1", "panda_finger_joint2"}
+    assert load_robot("panda", default_locks=False).n_dof == 9
+
+
+def test_mjcf_locked_joint_in_an_unnamed_body_is_refused_for_the_mujoco_plant(tmp_path):
+    p = tmp_path / "unnamed.xml"
+    p.write_text(_MJCF.format(option="").replace('<body name="b2" ', "<body "))
+    robot = load_robot(p, {"h2": 0.2})
+    assert robot.joint_names == ("h1", "s3")
+    with pytest.raises(RobotError, match="locked joint 'h2' shares its body with other joints"):
+        loader.mujoco_model(robot)
+    # a joint alone in a named body: fine
+    assert loader.mujoco_model(load_robot(p, {"s3": 0.05})).nv == 2
