@@ -86,7 +86,10 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/robots/loader.py": _ROBOT_TESTS,
     "src/tdsmc/robots/checks.py": ["tests/test_pinned_robots.py"],
     "src/tdsmc/robots/robot.py": _ROBOT_TESTS,
-    "src/tdsmc/robots/ik.py": ["tests/test_pinned_ik.py"],
+    "src/tdsmc/robots/ik.py": [
+        "tests/test_pinned_ik.py",
+        "tests/test_pinned_robots.py::test_bundled_home_postures_are_the_upstream_srdf_default",
+    ],
     "src/tdsmc/robots/rbd.py": ["tests/test_pinned_rbd.py", "tests/test_pinned_robots.py"],
 }
 

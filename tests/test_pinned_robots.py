@@ -701,7 +701,7 @@ def test_mujoco_model_argument_boundaries(arm):
 _MJCF = """<mujoco model="m2">{option}
 <worldbody><body name="b1" pos="0 0 0.1"><joint name="h1" type="hinge" axis="0 0 1" range="-2 2"/>
 <inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.02 0.02"/>
-<body name="b2" pos="0.3 0 0" quat="0.9 0.1 0.3 0.2"><joint name="h2" type="hinge" axis="0 1 0" range="-2 2" ref="0.3"/>
+<body name="b2" pos="0.3 0 0" quat="0.9 0.1 0.3 0.2"><joint name="h2" type="hinge" axis="0 1 0" range="-2 2" ref="0.3" pos="0.05 0.02 -0.03"/>
 <inertial pos="0.1 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"/>
 <body name="b3" pos="0.2 0 0" gravcomp="1"><joint name="s3" type="slide" axis="1 0 0" range="-0.1 0.1" damping="0.5" frictionloss="0.2" stiffness="3" armature="0.01"/>
 <inertial pos="0.05 0 0" mass="0.3" diaginertia="0.001 0.001 0.001"/></body></body></body></worldbody>
@@ -867,3 +867,55 @@ def test_mjcf_locked_joint_in_an_unnamed_body_is_refused_for_the_mujoco_plant(tm
         loader.mujoco_model(robot)
     # a joint alone in a named body: fine
     assert loader.mujoco_model(load_robot(p, {"s3": 0.05})).nv == 2
+
+
+def test_mujoco_model_refuses_a_bad_integrator_and_a_different_joint_order(tmp_path, arm):
+    with pytest.raises(ValueError, match=r"integrator = 'rk4': expected one of \['Euler', 'RK4'"):
+        loader.mujoco_model(arm, integrator="rk4")
+    # a side branch listed before the chain: MuJoCo's importer orders the joints as written,
+    # Pinocchio depth-first; the same number of joints, in another order
+    text = """<robot name="br"><link name="base"/>
+      <joint name="a" type="revolute"><parent link="base"/><child link="la"/><axis xyz="0 0 1"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="side" type="revolute"><parent link="la"/><child link="ls"/><axis xyz="1 0 0"/>
+        <origin xyz="0 0.1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="b" type="revolute"><parent link="la"/><child link="lb"/><axis xyz="0 1 0"/>
+        <origin xyz="0 0 0.2"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="c" type="revolute"><parent link="lb"/><child link="lc"/><axis xyz="0 1 0"/>
+        <origin xyz="0.2 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      """ + "".join(f'<link name="{n}"><inertial><origin xyz="0.05 0 0"/><mass value="1"/>'
+                    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>'
+                    "</inertial></link>" for n in ("la", "ls", "lb", "lc")) + "</robot>"  # fmt: skip
+    p = tmp_path / "br.urdf"
+    p.write_text(text)
+    robot = load_robot(p, ee_frame="lc")
+    assert robot.joint_names[:2] == ("a", "b")
+    with pytest.raises(RobotError, match=r"MuJoCo's joints differ .*at position 1: 'side' against 'b'"):
+        loader.mujoco_model(robot)
+    assert loader.mujoco_model(load_robot(p, ["side"], ee_frame="lc")).nv == 3
+
+
+def test_mujoco_urdf_drops_an_impossible_inertial_only_where_nothing_moves(tmp_path, arm_path):
+    """A link fixed to the base (TIAGo's antennas) may carry an impossible inertial: it enters
+    no dynamics, tdsmc loads the arm, and the URDF given to MuJoCo leaves that inertial out."""
+    bad = ('<link name="antenna"><inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" '
+           'ixz="0" iyy="0.001" iyz="0" izz="0.01"/></inertial></link>'
+           '<joint name="ant_joint" type="fixed"><parent link="base"/><child link="antenna"/>'
+           '<origin xyz="0 0.1 0"/></joint>')  # fmt: skip
+    p = tmp_path / "ant.urdf"
+    p.write_text(_ARM.format(e1="20", v1="3").replace('<link name="base"/>', '<link name="base"/>' + bad))
+    robot = load_robot(p)
+    root = ET.fromstring(loader.mujoco_urdf(robot))
+    links = {ln.get("name"): ln for ln in root.findall("link")}
+    assert links["antenna"].find("inertial") is None
+    for name in ("l1", "l2", "l3"):
+        assert links[name].find("inertial") is not None
+    assert root[0].tag == "mujoco" and root[0][0].get("balanceinertia") == "false"
+    m = loader.mujoco_model(robot)
+    assert m.nv == 3
+    # the same impossible inertial on a moving link is refused at load
+    p.write_text(_ARM.format(e1="20", v1="3").replace(
+        '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/>',
+        '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.004"/>'))  # fmt: skip
+    with pytest.raises(RobotError, match="link 'l3' <inertial>.*triangle inequality"):
+        load_robot(p)
