@@ -413,3 +413,16 @@ def test_ur5_home_is_the_documented_posture():
     assert abs(up[0]) < 1e-9 and up[2] == pytest.approx(0.425, abs=1e-9)
     # the forearm horizontal (0.392 m): the elbow at 90 degrees
     assert abs(fore[2]) < 1e-9 and abs(fore[0]) == pytest.approx(0.39225, abs=1e-9)
+
+
+@pytest.mark.parametrize("dq", [[0.3, -0.2, 0.1, 0.4, 0.0], [1.2, -1.0, 0.3, 1.4, 0.0],
+                                [0.0, 1.4, 0.45, -0.2, 0.0], [2.0, -1.5, 0.49, 1.0, 0.0]])  # fmt: skip
+def test_newton_steps_converge_quadratically_on_the_path(arm, dq):
+    """On the path, the Newton step of the (IK) conditions finishes the iterations: the last
+    step lands at rounding level (1e-14, two orders below TOL) rather than just below TOL, as
+    the damped steps alone (linear convergence) would; and in few iterations."""
+    x = _target(arm, dq)
+    path = ik.solve_path(arm, np.zeros(1), x[None], np.zeros((1, 3)), np.zeros((1, 3)))
+    assert path.ok
+    assert path.residual_m[0] < 1e-14 and path.null_residual[0] < 1e-14
+    assert path.iterations[0] <= 25
