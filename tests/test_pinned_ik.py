@@ -293,8 +293,8 @@ def test_iterations_stop_at_tol_and_steps_are_bounded(arm):
 def _path(arm, n=4, dt=0.01):
     """A short smooth path x(t) = x0 + a sin(w t) (per axis), with its exact xd, xdd."""
     t = np.arange(n) * dt
-    x0 = _target(arm, [0.3, -0.2, 0.1, 0.4, 0.0])
-    a, w = np.array([0.03, -0.02, 0.025]), np.array([2.0, 3.0, 1.5])
+    x0 = _target(arm, [1.2, -1.0, 0.3, 1.4, 0.0])  # far from the rest posture: lambda large
+    a, w = np.array([0.08, -0.06, 0.07]), np.array([4.0, 5.0, 3.0])  # fast: qd^2 terms large
     x = x0 + a * np.sin(np.outer(t, w))
     xd = a * w * np.cos(np.outer(t, w))
     xdd = -a * w * w * np.sin(np.outer(t, w))
@@ -322,10 +322,14 @@ def test_path_q_qd_qdd_against_independent_solves(arm):
         qp, _ = ik.solve_point(arm, x[k] + h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
         qm, _ = ik.solve_point(arm, x[k] - h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
         np.testing.assert_allclose((qp - qm) / (2 * h), path.qd[k], atol=1e-6)
-        h = 2e-3
-        qp, _ = ik.solve_point(arm, x[k] + h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
-        qm, _ = ik.solve_point(arm, x[k] - h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
-        np.testing.assert_allclose((qp - 2 * q + qm) / (h * h), path.qdd[k], atol=2e-4)
+        def second_difference(h, k=k, q=q):
+            qp, _ = ik.solve_point(arm, x[k] + h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
+            qm, _ = ik.solve_point(arm, x[k] - h * xd[k] + 0.5 * h * h * xdd[k], q_start=q)
+            return (qp - 2 * q + qm) / (h * h)
+
+        # Richardson's extrapolation of two step sizes: O(h^4)
+        fd = (4 * second_difference(2e-3) - second_difference(4e-3)) / 3
+        np.testing.assert_allclose(fd, path.qdd[k], rtol=0, atol=1e-5 * max(1, np.abs(fd).max()))
         # J qdd + Jd qd = xdd, Jd by Pinocchio
         pm, d = arm.pin_model, arm.pin_model.createData()
         pq = arm.pin_q(q)
