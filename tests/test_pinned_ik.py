@@ -430,3 +430,18 @@ def test_newton_steps_converge_quadratically_on_the_path(arm, dq):
     assert path.ok
     assert path.residual_m[0] < 1e-14 and path.null_residual[0] < 1e-14
     assert path.iterations[0] <= 25
+
+
+def test_ik_path_and_chain_are_frozen_identity_objects(arm):
+    """Arrays inside: compared by identity (an element-wise == would be ambiguous), hashable,
+    and frozen."""
+    t, x, xd, xdd = _path(arm, n=1)
+    a = ik.solve_path(arm, t, x, xd, xdd)
+    b = ik.solve_path(arm, t, x, xd, xdd)
+    assert a == a and a != b and len({a, b}) == 2
+    with pytest.raises(AttributeError):
+        a.status = "ok"
+    c1, c2 = ik.chain(arm), ik.chain(arm)
+    assert c1 != c2 and len({c1, c2}) == 2
+    with pytest.raises(AttributeError):
+        c1.body = 0
