@@ -382,6 +382,11 @@ def test_solve_path_argument_checks(arm):
         ik.solve_path(arm, np.array([0.0, math.nan, 1.0]), x, xd, xdd)
     with pytest.raises(ValueError, match="t: expected increasing times"):
         ik.solve_path(arm, np.array([0.0, 0.01, 0.01]), x, xd, xdd)
+    for t2 in ([0.0, 0.0], [0.1, 0.05]):  # two samples: one step, checked too
+        with pytest.raises(ValueError, match="t: expected increasing times"):
+            ik.solve_path(arm, np.array(t2), x[:2], xd[:2], xdd[:2])
+    assert ik.solve_path(arm, np.array([0.0, np.nextafter(0.0, 1.0)]), x[:2] * 0 + x[0], xd[:2] * 0,
+                         xdd[:2] * 0).t.shape == (2,)  # fmt: skip
     with pytest.raises(ValueError, match=r"x: shape \(3, 2\), expected \(n_samples, 3\)"):
         ik.solve_path(arm, t, x[:, :2], xd, xdd)
     with pytest.raises(ValueError, match=r"xd: shape \(3,\), expected \(n_samples, 3\)"):
