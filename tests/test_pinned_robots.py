@@ -352,6 +352,15 @@ def test_captured_stderr_collects_what_c_code_writes():
     assert err["text"] == ""
 
 
+def test_captured_stderr_gives_the_process_its_stderr_back(capfd):
+    capfd.readouterr()
+    with checks.captured_stderr() as err:
+        os.write(2, b"inside\n")
+    os.write(2, b"after\n")
+    assert err["text"] == "inside\n"
+    assert capfd.readouterr().err == "after\n"
+
+
 # --------------------------------------------------------------------------- Robot and limits
 
 _ARM = """<?xml version="1.0"?>
