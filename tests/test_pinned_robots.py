@@ -928,3 +928,31 @@ def test_mujoco_urdf_drops_an_impossible_inertial_only_where_nothing_moves(tmp_p
         '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.004"/>'))  # fmt: skip
     with pytest.raises(RobotError, match="link 'l3' <inertial>.*triangle inequality"):
         load_robot(p)
+
+
+def test_fara_dynamics_and_kinematics_are_its_closed_form_bit_for_bit():
+    """The FARA AT2 keeps its closed form (loader docstring): every method returns the closed
+    form's numbers exactly, not Pinocchio's (which agree to ~1e-12 only); a named frame goes
+    through Pinocchio."""
+    fara = load_robot("fara_at2")
+    cf = fara.closed_form
+    q, qd, qdd, tau = (np.array(v) for v in ([0.3, -0.5, 0.8], [0.4, 0.2, -0.6],
+                                              [1.0, -2.0, 0.5], [5.0, -10.0, 3.0]))  # fmt: skip
+    np.testing.assert_array_equal(fara.mass_matrix(q), cf.mass_matrix(q))
+    np.testing.assert_array_equal(fara.bias(q, qd), cf.bias(q, qd))
+    np.testing.assert_array_equal(fara.gravity(q), cf.gravity(q))
+    np.testing.assert_array_equal(fara.coriolis_matrix(q, qd), cf.coriolis_matrix(q, qd))
+    np.testing.assert_array_equal(fara.inverse_dynamics(q, qd, qdd),
+                                  cf.mass_matrix(q) @ qdd + cf.bias(q, qd))  # fmt: skip
+    np.testing.assert_array_equal(fara.forward_dynamics(q, qd, tau), cf.forward_dynamics(q, qd, tau))
+    np.testing.assert_array_equal(fara.fk(q), cf.fk(q))
+    np.testing.assert_array_equal(fara.jacobian(q), cf.jacobian(q))
+    # and Pinocchio's model of the same arm agrees (to rounding)
+    pm, d = fara.pin_model, fara.pin_model.createData()
+    np.testing.assert_allclose(pin.rnea(pm, d, q, qd, qdd), fara.inverse_dynamics(q, qd, qdd),
+                               rtol=1e-9, atol=1e-9)  # fmt: skip
+    pin.framesForwardKinematics(pm, d, q)
+    np.testing.assert_allclose(fara.fk(q, "tool"), d.oMf[pm.getFrameId("tool")].translation,
+                               atol=1e-12)  # fmt: skip
+    with pytest.raises(ValueError, match=r"qd: shape \(2,\)"):
+        fara.bias(q, qd[:2])
