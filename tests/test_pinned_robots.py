@@ -505,6 +505,23 @@ def test_with_payload_validators_both_sides(arm):
     with pytest.raises(ValueError, match="symmetric positive semi-definite"):
         arm.with_payload(1.0, inertia=far)
     arm.with_payload(1.0, inertia=np.diag([0.0, 0.1, 0.1]))  # semi-definite: accepted
+    # a rounding-level negative moment, inside the tolerance: accepted (Pinocchio's Inertia
+    # refused it with a RuntimeError before), the payload within 2e-12 of the one asked for
+    tiny = arm.with_payload(1.0, inertia=np.diag([-0.9e-12, 0.1, 0.1]))
+    exact = arm.with_payload(1.0, inertia=np.diag([0.0, 0.1, 0.1]))
+    np.testing.assert_allclose(tiny.inertia, exact.inertia, rtol=0, atol=2e-12)
+    with pytest.raises(ValueError, match="symmetric positive semi-definite"):
+        arm.with_payload(1.0, inertia=np.diag([-1.5e-12, 0.1, 0.1]))
+    # the tolerances scale with the largest entry above 1
+    big = np.diag([10.0, 10.0, 10.0])
+    big[0, 1] = 0.9e-11
+    arm.with_payload(1.0, inertia=big)
+    big[0, 1] = 2e-11
+    with pytest.raises(ValueError, match="symmetric positive semi-definite"):
+        arm.with_payload(1.0, inertia=big)
+    arm.with_payload(1.0, inertia=np.diag([-0.9e-11, 10.0, 10.0]))
+    with pytest.raises(ValueError, match="symmetric positive semi-definite"):
+        arm.with_payload(1.0, inertia=np.diag([-1.1e-11, 10.0, 10.0]))
     with pytest.raises(ValueError, match="symmetric positive semi-definite"):
         arm.with_payload(1.0, inertia=np.diag([-2e-12, 0.1, 0.1]))
     # all problems at once
@@ -956,3 +973,20 @@ def test_fara_dynamics_and_kinematics_are_its_closed_form_bit_for_bit():
                                atol=1e-12)  # fmt: skip
     with pytest.raises(ValueError, match=r"qd: shape \(2,\)"):
         fara.bias(q, qd[:2])
+
+
+def test_a_joint_moving_nothing_is_refused_a_tiny_inertia_is_not(tmp_path):
+    """The mass-matrix rank check: a joint whose axis passes through a point mass moves
+    nothing (rank 1 of 2); a tiny inertia about that axis is enough."""
+    body = _ARM.format(e1="20", v1="3").replace(
+        '<mass value="0.7"/>\n    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/>',
+        '<mass value="0.7"/>\n    <inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/>')  # fmt: skip
+    body = body.replace('<origin xyz="0.05 0 0"/><mass value="0.7"/>', '<origin xyz="0 0 0"/><mass value="0.7"/>')
+    body = body.replace('type="prismatic"', 'type="revolute"').replace(
+        'lower="-0.1" upper="0.2" effort="0"', 'lower="-1" upper="1" effort="1"')  # fmt: skip
+    p = tmp_path / "rank.urdf"
+    p.write_text(body.replace("{i}", "0"))
+    with pytest.raises(RobotError, match=r"mass matrix rank 2 at q = .* expected 3"):
+        load_robot(p)
+    p.write_text(body.replace("{i}", "1e-6"))
+    assert load_robot(p).n_dof == 3

@@ -251,7 +251,11 @@ class Robot:
             raise ValueError(
                 f"frame = {pm.frames[fid].name!r}: fixed to the base, carries no payload"
             )
-        Y = pin.Inertia(mass, c, 0.5 * (Ic + Ic.T))
+        Ic = 0.5 * (Ic + Ic.T)
+        w0 = float(np.linalg.eigvalsh(Ic)[0])
+        if w0 < 0.0:  # a rounding-level negative moment (accepted above): Pinocchio refuses any
+            Ic = Ic + (-2.0 * w0) * np.eye(3)  # lifted by twice it, within the tolerance
+        Y = pin.Inertia(mass, c, Ic)
         pm.inertias[j] = pm.inertias[j] + f.placement.act(Y)
         return _rbd.from_pinocchio(pm, name=f"{self.name}+payload")
 
