@@ -91,7 +91,8 @@ class Robot:
         #: joint name -> why the file gives no torque limit for it (``effort_limit`` inf)
         self.effort_notes = {
             j: (effort_notes or {}).get(j, "no torque limit in the file")
-            for j, e in zip(self.joint_names, eff, strict=True)
+            # (strict or not: both lists come from the same loop, one entry per joint)
+            for j, e in zip(self.joint_names, eff, strict=True)  # pragma: no mutate
             if not math.isfinite(e)
         }
         self.gravity_vector = _ro(pin_model.gravity.linear)
@@ -130,15 +131,17 @@ class Robot:
         return out
 
     def _check_rank(self) -> None:
-        rng = np.random.default_rng(0)
-        lo = np.where(np.isfinite(self.position_lower), self.position_lower, -math.pi)
+        # the seed and the stand-in range of an unbounded joint only pick the two postures
+        # checked: a joint that moves no mass does so at every posture (equivalent mutants)
+        rng = np.random.default_rng(0)  # pragma: no mutate
+        lo = np.where(np.isfinite(self.position_lower), self.position_lower, -math.pi)  # pragma: no mutate
         hi = np.where(np.isfinite(self.position_upper), self.position_upper, math.pi)
         for q in (np.clip(np.zeros(self.n_dof), lo, hi), rng.uniform(lo, hi)):
             M = self.mass_matrix(q)
             ev = np.linalg.eigvalsh(M)
             tol = 1e-12 * max(1.0, float(np.max(np.abs(ev))))
             if not ev[0] > tol:
-                rank = int(np.sum(ev > tol))
+                rank = int(np.sum(ev > tol))  # pragma: no mutate  (> or >=: only the message's count, at an eigenvalue exactly tol)
                 raise RobotError(
                     f"{self.source!r}: mass matrix rank {rank} at q = {q.tolist()}, expected "
                     f"{self.n_dof} (every joint must move some mass or inertia; smallest "
