@@ -266,6 +266,16 @@ def test_a_sample_is_accepted_only_with_both_residuals_below_fail_tol(arm):
                 seen["pos_only" if e <= bound else "null_only" if nn <= bound else "both"] |= (
                     e <= bound or nn <= bound)  # fmt: skip
     assert all(seen.values()), seen
+    # each residual exactly at the bound is accepted (<=), the larger of the two in either order
+    orders = set()
+    for max_iter in range(1, 12):
+        _, e, nn, _, _ = _kernel(arm, x, max_iter, ik.FAIL_TOL)
+        if e == nn:
+            continue
+        orders.add(e > nn)
+        status, *_ = _kernel(arm, x, max_iter, max(e, nn))
+        assert status == ik.OK, (max_iter, e, nn)
+    assert orders == {True, False}
     # the bound itself is accepted (<=): a residual exactly at fail_tol passes
     _, e, nn, _, _ = _kernel(arm, x, 4, ik.FAIL_TOL)
     status, *_ = _kernel(arm, x, 4, max(e, nn))
