@@ -73,6 +73,23 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
+    # issue 19, item 9: sensors, the scenario checks, the resolve stage, the reference
+    "src/tdsmc/sensors.py": ["tests/test_pinned_sensors.py"],
+    "src/tdsmc/scenario/fields.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/scenario/sections.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/scenario/schema.py": [
+        "tests/test_pinned_scenario.py",
+        "tests/test_pinned_scenario_robot.py",
+    ],
+    "src/tdsmc/scenario/robot.py": ["tests/test_pinned_scenario_robot.py"],
+    "src/tdsmc/scenario/toml.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/resolve/preflight.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/resolve/feasibility.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/resolve/controller.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/resolve/tables.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/reference/build.py": ["tests/test_pinned_reference.py"],
+    "src/tdsmc/reference/ik_checks.py": ["tests/test_pinned_reference.py"],
+    "src/tdsmc/reference/paths.py": ["tests/test_pinned_reference.py"],
 }
 
 _CMP = {

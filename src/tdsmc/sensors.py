@@ -167,7 +167,8 @@ def delayed_into(k, delay, history, out):
     """``out = history[max(k - delay, 0)]``: what arrives at sample ``k`` through a delay of
     ``delay`` samples, holding the first entry before then (the measurement delay)."""
     j = k - delay
-    if j < 0:
+    # equivalent mutants: `j <= 0` and `j < 1` also set j = 0 only where it is 0 already
+    if j < 0:  # pragma: no mutate
         j = 0
     for i in range(out.shape[0]):
         out[i] = history[j, i]
