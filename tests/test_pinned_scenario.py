@@ -559,3 +559,29 @@ def test_toml_round_trip_and_parse_errors():
         Scenario.from_toml("seed = ", source="f.toml")
     with pytest.raises(ScenarioError, match="nested too deeply to parse"):
         T._parse_toml("a = " + "[" * 100000 + "]" * 100000, None)
+
+
+def test_cross_field_rules_on_invalid_data_use_defaults_and_skip_failed_fields():
+    term = {"amplitude": 1.0, "omega_rad_s": 1.0}
+    ps = problems({"disturbance": {"terms": [{"joint": 5, **term}, {"joint": "x", **term}]}})
+    assert sorted(p.split(":")[0] for p in ps) == ["disturbance.terms.0.joint",
+                                                    "disturbance.terms.1.joint"]  # fmt: skip
+    assert any("a joint index in 0..2" in p for p in ps)
+    # an absent field is its default: the default RMSE window (2, 20) against a 1 s run
+    ps = problems({"seed": -1, "time": {"duration_s": 1.0}})
+    assert sorted(p.split(":")[0] for p in ps) == ["metrics.rmse_window_s.1", "seed"]
+    # a section given as a model object
+    ps = problems({"seed": -1, "time": S.TimeSection(duration_s=1.0)})
+    assert sorted(p.split(":")[0] for p in ps) == ["metrics.rmse_window_s.1", "seed"]
+    # a failed section: its rules are skipped
+    ps = problems({"seed": -1, "time": {"duration_s": -1.0}})
+    assert sorted(p.split(":")[0] for p in ps) == ["seed", "time.duration_s"]
+    ps = problems({"seed": -1, "time": 5})
+    assert sorted(p.split(":")[0] for p in ps) == ["seed", "time"]
+    # a per-joint list with a bad item: the length rule still applies to the list
+    ps = problems({"friction": {"viscous": [1.0, -1.0]}})
+    assert sorted(p.split(":")[0] for p in ps) == ["friction.viscous.1"]
+    ps = problems({"seed": -1, "sensors": {"delay_samples": 20001}})
+    assert sorted(p.split(":")[0] for p in ps) == ["seed", "sensors.delay_samples"]
+    ps = problems({"seed": -1, "disturbance": {"random_std_nm": 1.0, "random_bandwidth_hz": 600.0}})
+    assert sorted(p.split(":")[0] for p in ps) == ["disturbance.random_bandwidth_hz", "seed"]

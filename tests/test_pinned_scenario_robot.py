@@ -198,3 +198,93 @@ def test_scenario_for_another_robot_checks_per_joint_fields_and_term_joints():
                for p in ps)  # fmt: skip
     assert [p.split(":")[0] for p in ps if "terms" in p] == ["disturbance.terms.1.joint"]
     assert any("a joint index in 0..5 (ur5 has 6 joints)" in p for p in ps)
+
+
+# ------------------------------------------------------------------------------ the schema's robot rules
+
+
+def _problems(d) -> list[str]:
+    from tdsmc import ScenarioError
+
+    try:
+        Scenario.from_dict(d)
+    except ScenarioError as exc:
+        return list(exc.problems)
+    return []
+
+
+def test_fara_end_effector_must_be_its_tool():
+    assert _problems({"robot": {"end_effector": "tool"}}) == []
+    assert _problems({"robot": {"end_effector": "base"}}) == [
+        "robot.end_effector: got 'base'; expected 'tool' for fara_at2 (its closed-form inverse "
+        "kinematics)"]  # fmt: skip
+
+
+def test_robot_loading_problems_name_the_field():
+    p = _problems({"robot": {"model": "ur5", "end_effector": "nope"}})
+    assert len(p) == 1 and p[0].startswith("robot.end_effector: got 'nope'; expected a frame of "
+                                           "ur5: one of ['universe'")  # fmt: skip
+    p = _problems({"robot": {"urdf": "/nonexistent/arm.urdf"}})
+    assert p == ["robot.urdf: got '/nonexistent/arm.urdf'; expected a loadable robot: robot file "
+                 "'/nonexistent/arm.urdf': no such file"]  # fmt: skip
+    p = _problems({"robot": {"mjcf": "/nonexistent/arm.xml"}})
+    assert len(p) == 1 and p[0].startswith("robot.mjcf: got '/nonexistent/arm.xml'; expected a loadable")
+    p = _problems({"robot": {"model": "fara_at2", "locked_joints": ["joint3"]}})
+    assert len(p) == 1 and p[0].startswith("robot.model: got 'fara_at2'; expected a loadable robot")
+
+
+def test_exactly_one_task_kind():
+    jr = {"center_rad": [0.0] * 6, "amplitude_rad": [0.0] * 6, "omega_rad_s": [0.0] * 6,
+          "phase_rad": [0.0] * 6}  # fmt: skip
+    p = _problems({"robot": {"model": "ur5"}, "reference": {"offset_m": [0.4, 0.1, 0.3]},
+                   "joint_reference": jr})  # fmt: skip
+    assert len(p) == 1 and p[0].endswith(
+        "expected exactly one of [reference] (a Cartesian path) and [joint_reference]")
+    # a joint task on the paper's robot replaces its Cartesian path
+    sc = Scenario.from_dict({"joint_reference": {"center_rad": [0.0, 0.5, 0.5], "amplitude_rad": [0.1] * 3,
+                                                 "omega_rad_s": [1.0] * 3, "phase_rad": [0.0] * 3}})  # fmt: skip
+    assert sc.reference is None and sc.joint_reference.center_rad == (0.0, 0.5, 0.5)
+
+
+def test_a_cartesian_path_needs_three_joints_moving_the_frame_both_sides():
+    ref = {"offset_m": [0.4, 0.1, 0.3]}
+    three = ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
+    sc = Scenario.model_validate({"robot": {"model": "ur5", "locked_joints": three}, "reference": ref})
+    assert sc.n_dof == 3 and sc.reference is not None and sc.name == "ur5_cartesian"
+    assert sc.description.startswith("ur5 tracking a Cartesian path of its end-effector")
+    p = _problems({"robot": {"model": "ur5", "locked_joints": three + ["elbow_joint"]},
+                   "reference": ref})  # fmt: skip
+    assert len(p) == 1 and p[0].endswith("it needs at least 3 joints moving frame 'tool0', which has 2)")
+
+
+def test_another_robots_defaults_fill_what_is_not_given():
+    s = Scenario(robot=RobotSection(model="ur5"))  # a section object, not a table
+    assert s.n_dof == 6 and s.reference is None and s.joint_reference is not None
+    s = Scenario.from_dict({"robot": {"model": "ur5"}, "friction": {"coulomb": [0.0] * 6}})
+    d = R.robot_defaults(RobotSection(model="ur5"))
+    assert s.friction.viscous == tuple(d["friction"]["viscous"])
+    assert s.friction.coulomb == (0.0,) * 6
+    assert s.name == "paper+overrides"  # partial data (Scenario.from_dict)
+    s = Scenario.model_validate({"robot": {"model": "ur5"}})
+    assert s.name == "ur5_task" and s.description == d["description"]
+    s = Scenario.from_dict({"robot": {"model": "ur5"}, "name": "mine"})
+    assert s.name == "mine"
+    s = Scenario.from_dict({"robot": {"model": "ur5", "locked_joints": ["wrist_3_joint"]}})
+    assert s.n_dof == 5 and len(s.limits.tau_max) == 5
+
+
+def test_for_robot_names_and_overrides():
+    assert Scenario.for_robot("fara_at2") == Scenario()
+    assert Scenario.for_robot("fara_at2", seed=2).name == "paper+overrides"
+    s = Scenario.for_robot("ur5")
+    assert s.name == "ur5_task" and s.description.startswith("Default task of ur5: joint-space")
+    assert Scenario.for_robot("ur5", seed=0).name == "ur5_task"
+    s = Scenario.for_robot("ur5", time__duration_s=1.0, metrics__rmse_window_s=[0, 1])
+    assert s.name == "ur5_task+overrides" and s.time.duration_s == 1.0
+    assert s.description.endswith("Changed: time.duration_s = 1.0 (was 20.0); "
+                                  "metrics.rmse_window_s = [0.0, 1.0] (was [2.0, 20.0]).")  # fmt: skip
+    s = Scenario.for_robot("ur5", limits__tau_max__0=100.0)
+    assert s.limits.tau_max == (100.0, 150.0, 150.0, 28.0, 28.0, 28.0)
+    assert s.name == "ur5_task+overrides"
+    s = Scenario.for_robot("ur5", name="x", time__duration_s=1.0, metrics__rmse_window_s=[0, 1])
+    assert s.name == "x"
