@@ -329,3 +329,30 @@ def test_check_report_lines():
     assert lines[0] == "Cartesian path, worst point of each check:"
     assert any(x.startswith("  joint1: nominal ") for x in lines)
     assert lines[-1].startswith("TDE condition, proposed J_bar = [0.4, 0.4, 0.2]")
+
+
+def test_mjcf_file_hints(tmp_path):
+    from types import SimpleNamespace
+
+    p = tmp_path / "arm.xml"
+    p.write_text("""<mujoco><compiler settotalmass="10" boundmass="auto" boundinertia="0.001"
+      inertiafromgeom="false"/><worldbody>
+      <body name="l1"><joint name="j1" ref="0.5"/><inertial mass="1" pos="0 0 0" diaginertia="1 1 1"/>
+        <body name="l2"><joint name="j2" pos="0 0 0.1"/></body></body>
+      <body name="fixed"/></worldbody></mujoco>""")
+    robot = SimpleNamespace(format="mjcf", _mjcf_path=str(p))
+    hint = FE._file_hint(robot, False)
+    assert hint.startswith(" (in the file: <compiler settotalmass=\"10\"> rescales the masses in "
+                           "MuJoCo only (Pinocchio reads the <inertial> elements as written); "
+                           "<compiler boundinertia=\"0.001\"> raises small inertias")  # fmt: skip
+    assert "boundmass" not in hint and "inertiafromgeom" not in hint
+    assert "joints ['j1'] have a ref (MuJoCo's qpos0)" in hint
+    assert "bodies ['l2'] have no <inertial>" in hint
+    assert "away from their body's origin" not in hint
+    assert "joints ['j2'] are away from their body's origin" in FE._file_hint(robot, True)
+    assert hint.endswith(")")
+    assert FE._file_hint(SimpleNamespace(format="urdf"), True) == ""
+    q = tmp_path / "plain.xml"
+    q.write_text('<mujoco><worldbody><body name="a"><joint name="j" ref="0"/>'
+                 '<inertial mass="1" pos="0 0 0" diaginertia="1 1 1"/></body></worldbody></mujoco>')
+    assert FE._file_hint(SimpleNamespace(format="mjcf", _mjcf_path=str(q)), True) == ""
