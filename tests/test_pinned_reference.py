@@ -381,3 +381,16 @@ def test_cartesian_path_values():
     x, xd, xdd = cartesian_path(np.array([1.0]), spec)
     np.testing.assert_allclose(x[0], [0.43 + 0.02 * math.sin(1), 0.1 * math.sin(1),
                                       0.26 + 0.1 * math.cos(0.5)], rtol=1e-14)  # fmt: skip
+
+
+def test_joint_angles_are_unwrapped_across_pi():
+    # behind the base (X < 0), Y crossing 0 at t = 25 ms: atan2 jumps from pi to -pi there
+    sc = short({"reference.offset_m": [-0.43, 0.0, 0.26], "reference.phase_rad": [0.0, -0.025, 0.0]})
+    ref = make_reference(sc)
+    q1 = ref.q[:, 0]
+    assert np.abs(np.diff(q1)).max() < 1e-3
+    assert abs(abs(q1[25]) - math.pi) < 1e-3
+    assert q1.min() < math.pi < q1.max() or q1.min() < -math.pi < q1.max()
+    rp = sc.robot_model().rp
+    for k in (0, 30, 50):
+        np.testing.assert_allclose(_fara.fk(np.ascontiguousarray(ref.q[k]), rp), ref.x[k], atol=1e-13)
