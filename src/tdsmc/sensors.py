@@ -266,7 +266,9 @@ def random_disturbance_table(seed: int, std, bandwidth_hz: float, K: float, n_st
     f, a, b = random_disturbance_lines(seed, std, bandwidth_hz, duration)
     L = 4 * S * n_int  # grid points over the period T_p = 2 duration
     M = f.shape[0]
-    X = np.zeros((L // 2 + 1, n), dtype=np.complex128)
+    # equivalent mutant: `L // 3` also holds the M + 1 <= L // 3 + 1 bins of any bandwidth below
+    # the sampling Nyquist frequency (the scenario's bound), and irfft zero-pads the rest
+    X = np.zeros((L // 2 + 1, n), dtype=np.complex128)  # pragma: no mutate
     X[1 : M + 1] = (0.5 * L) * (a - 1j * b)
     w = np.fft.irfft(X, n=L, axis=0)
     idx = (2 * S * np.arange(n_int))[:, None, None] + (2 * np.arange(S))[None, :, None] + (
