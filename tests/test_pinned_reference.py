@@ -394,3 +394,41 @@ def test_joint_angles_are_unwrapped_across_pi():
     rp = sc.robot_model().rp
     for k in (0, 30, 50):
         np.testing.assert_allclose(_fara.fk(np.ascontiguousarray(ref.q[k]), rp), ref.x[k], atol=1e-13)
+
+
+def test_default_cartesian_task_rounds_to_the_micrometre_without_negative_zero():
+    # a hand-built arm whose rest point is (-4e-8, 0.1234567, 0.5 + 0.1): the offset is
+    # fk(rest) - amplitude * sin(phase) = (-4e-8, 0.1234567, 0.5), rounded to 1e-6 m
+    rb = SimpleNamespace(position_lower=np.array([-1.0]), position_upper=np.array([1.0]),
+                         joint_names=("j",), source="hand-built",
+                         fk=lambda q: np.array([-4e-8, 0.1234567, 0.6]))  # fmt: skip
+    task = default_cartesian_task(rb)
+    assert task["offset_m"] == [0.0, 0.123457, 0.5]
+    assert math.copysign(1.0, task["offset_m"][0]) == 1.0  # 0.0, not -0.0 (written as "-0.0")
+
+
+def test_a_cartesian_path_with_several_problems_reports_the_first_first():
+    sc = ur5_cartesian({"reference.amplitude_m": [0.6, 0.1, 0.1],
+                        "reference.omega_rad_s": [40.0, 40.0, 20.0]})  # fmt: skip
+    with pytest.raises(ReferencePathError) as e:
+        make_reference(sc)
+    err = e.value
+    assert err.kind == "out_of_reach" and err.t == pytest.approx(0.018)
+    assert len(err.problems) == 2 and err.problems[0] == err.problem
+    assert err.problem.startswith("reference.amplitude_m: got [0.6, 0.1, 0.1]; the path leaves")
+    assert err.problems[1].startswith("reference.omega_rad_s: got [40.0, 40.0, 20.0]; the joint "
+                                      "path exceeds joint elbow_joint's velocity limit")  # fmt: skip
+    assert err.x == PA._pt(make_reference_x(sc, 18))
+
+
+def make_reference_x(sc, k):
+    x, _, _ = cartesian_path(np.array([k * sc.time.sample_time_s]), sc.reference)
+    return x[0]
+
+
+def test_a_solved_cartesian_path_over_the_velocity_limit_is_refused():
+    sc = ur5_cartesian({"reference.omega_rad_s": [40.0, 40.0, 20.0]})
+    with pytest.raises(ReferencePathError) as e:
+        make_reference(sc)
+    assert e.value.kind == "velocity_limit" and e.value.t == 0.0
+    assert e.value.problems == [e.value.problem]

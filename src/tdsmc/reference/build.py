@@ -45,7 +45,7 @@ def path_checks(scenario: Scenario, reference: Reference | None = None) -> PathC
 
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=8)  # equivalent: a cache size  # pragma: no mutate
 def _cached_ik(time_key, spec: ReferenceSection, section, stamp: int) -> Reference:
     duration, sample_time, n_steps = time_key
     robot = load_robot_cached(section)

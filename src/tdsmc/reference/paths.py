@@ -254,7 +254,7 @@ def _path_error(status, k, val, t, x, spec, rp, elbow) -> ReferencePathError:
     return ReferencePathError(f"{field}: got {value!r}; {text}", kind, float(t[k]), _pt(xk))
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=8)  # equivalent: a cache size  # pragma: no mutate
 def _cached(time_key, spec: ReferenceSection, robot_key, elbow: int) -> Reference:
     duration, sample_time, n_steps = time_key
     t = np.arange(n_steps, dtype=np.float64) * sample_time
@@ -270,7 +270,7 @@ def joint_path(t: np.ndarray | float, spec: JointReferenceSection):
     return sinusoids(t, spec.center_rad, spec.amplitude_rad, spec.omega_rad_s, spec.phase_rad)
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=8)  # equivalent: a cache size  # pragma: no mutate
 def _cached_joint(time_key, spec: JointReferenceSection) -> Reference:
     duration, sample_time, n_steps = time_key
     t = np.arange(n_steps, dtype=np.float64) * sample_time

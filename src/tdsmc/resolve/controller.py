@@ -81,7 +81,7 @@ def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:
     return ctrl
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _bounds_cached(scenario, J_bar, j_min_ratio, j_max_ratio):
     _, Ms = gains.mass_along_reference(scenario, true_plant=False)
     if Ms.shape[-1] != len(J_bar):
@@ -92,7 +92,7 @@ def _bounds_cached(scenario, J_bar, j_min_ratio, j_max_ratio):
     return J_min, J_max
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _checked_box(scenario, J_min, J_max):
     for field, J in (("J_min", J_min), ("J_max", J_max)):
         try:
@@ -103,11 +103,11 @@ def _checked_box(scenario, J_min, J_max):
             ) from None
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _checked_j_bar(scenario, J_bar):
     return gains.check_j_bar(scenario, J_bar)
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _default_controller_cached(scenario, name, make):
     return make(name, scenario)

@@ -115,7 +115,7 @@ def _peak(tau: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: scenarios whose feasibility is kept (a study's conditions are resolved when it is planned and
 #: again when they run: each is computed once for up to this many conditions)
-CACHE_SIZE = 1024
+CACHE_SIZE = 1024  # equivalent: a cache size  # pragma: no mutate
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)
@@ -200,7 +200,7 @@ def tde_warning(worst: float, t_worst: float) -> str | None:
 # ------------------------------------------------------------------------------ MuJoCo plant
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=32)  # equivalent: a cache size  # pragma: no mutate
 def _mujoco_problem_cached(section, uncertainty, source_stamp) -> str | None:
     from ..scenario.robot import load_robot_cached
 
@@ -257,7 +257,7 @@ def _file_hint(robot, changed: bool) -> str:
     return f" (in the file: {'; '.join(notes)})" if notes else ""
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=4)  # equivalent: a cache size  # pragma: no mutate
 def _fara_mujoco_problem(section) -> str | None:
     from ..robots.fara_at2 import FaraAT2Params
     from ..robots.mujoco_plant import MujocoPlant

@@ -50,7 +50,7 @@ def load_robot_cached(section):
     return _load_robot_cached(section, _file_stamp(section.urdf or section.mjcf))
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=16)  # equivalent: a cache size  # pragma: no mutate
 def _load_robot_cached(section, stamp: int):
     try:
         return load_robot(section.source, locked_joints=section.locked_joints,
