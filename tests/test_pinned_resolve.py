@@ -356,3 +356,24 @@ def test_mjcf_file_hints(tmp_path):
     q.write_text('<mujoco><worldbody><body name="a"><joint name="j" ref="0"/>'
                  '<inertial mass="1" pos="0 0 0" diaginertia="1 1 1"/></body></worldbody></mujoco>')
     assert FE._file_hint(SimpleNamespace(format="mjcf", _mjcf_path=str(q)), True) == ""
+
+
+def test_every_argument_problem_at_once_with_a_bad_scenario():
+    ps = problems_of("no-such-scenario", controller="nope", plant=5, substeps=0)
+    assert len(ps) == 4
+    assert any(p.startswith("plant: got 5; expected one of closed-form, mujoco") for p in ps)
+    assert any(p.startswith("controller: got 'nope'") for p in ps)
+    assert any(p.startswith("substeps: got 0") for p in ps)
+    # a bad substeps stops before any work on a good scenario too
+    assert problems_of(short(), substeps=1001) == [P.check_substeps(1001)[0]]
+
+
+def test_memory_estimate_of_invalid_plants_is_the_closed_forms():
+    sc = short()
+    cf = sum(P.run_memory(sc, "closed-form").values())
+    with pytest.raises(ScenarioError) as e:
+        P.preflight(sc, plant="nope", max_bytes=cf - 1)
+    assert any(p.startswith("time.duration_s: got 0.05; the run would need") for p in e.value.problems)
+    with pytest.raises(ScenarioError) as e:
+        P.preflight(sc, plant="nope", max_bytes=cf)
+    assert len(e.value.problems) == 1
