@@ -208,10 +208,16 @@ def test_path_checks_of_a_numerical_ik_path():
     lo, hi = np.asarray(rb.position_lower), np.asarray(rb.position_upper)
     margin = np.minimum(ref.q - lo, hi - ref.q)
     assert c.limit_margin == pytest.approx(margin.min(), abs=0)
+    k, j = np.unravel_index(np.argmin(margin), margin.shape)
+    assert (c.limit_joint, c.limit_t, c.limit_q) == (rb.joint_names[j], ref.t[k], ref.q[k, j])
+    assert c.limit_bound == (lo[j] if ref.q[k, j] - lo[j] <= hi[j] - ref.q[k, j] else hi[j])
     ratio = np.abs(ref.qd) / np.asarray(rb.velocity_limit)
     assert c.speed_ratio == pytest.approx(ratio.max(), abs=0)
     k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
     assert c.speed_joint == rb.joint_names[j] and c.speed_t == ref.t[k]
+    assert c.speed_qd == abs(ref.qd[k, j]) and c.speed_limit == rb.velocity_limit[j]
+    assert c.residual_t == ref.t[int(np.argmax(ref.ik.residual_m))]
+    assert c.sigma_x == tuple(PA._pt(ref.x[ks]))
     assert c.threshold == ik.SINGULAR_SIGMA_MIN
     lines = c.lines()
     assert len(lines) == 4 and lines[0].startswith("IK (numerical, damped least squares, frame tool0)")

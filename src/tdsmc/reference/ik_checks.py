@@ -89,15 +89,19 @@ def _worst_limits(robot, t, q, qd):
     pos = spd = None
     bounded = np.isfinite(lo) & np.isfinite(hi)
     if bounded.any() and q.shape[0]:
-        m_lo = np.where(bounded, q - np.where(bounded, lo, 0.0), np.inf)
-        m_hi = np.where(bounded, np.where(bounded, hi, 0.0) - q, np.inf)
+        # finite stand-ins for the unbounded joints' limits, masked out below (any value is
+        # equivalent: no mutation of them is observable)
+        lo_f, hi_f = np.where(bounded, lo, 0.0), np.where(bounded, hi, 0.0)  # pragma: no mutate
+        m_lo = np.where(bounded, q - lo_f, np.inf)
+        m_hi = np.where(bounded, hi_f - q, np.inf)
         margin = np.minimum(m_lo, m_hi)
         k, j = np.unravel_index(int(np.argmin(margin)), margin.shape)
         bound = lo[j] if m_lo[k, j] <= m_hi[k, j] else hi[j]
         pos = (float(margin[k, j]), names[j], float(t[k]), float(q[k, j]), float(bound))
     limited = np.isfinite(vmax) & (vmax > 0)
     if limited.any() and qd.shape[0]:
-        ratio = np.where(limited, np.abs(qd) / np.where(limited, vmax, 1.0), -np.inf)
+        vmax_f = np.where(limited, vmax, 1.0)  # masked out below: equivalent  # pragma: no mutate
+        ratio = np.where(limited, np.abs(qd) / vmax_f, -np.inf)
         k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         spd = (float(ratio[k, j]), names[j], float(t[k]), float(abs(qd[k, j])), float(vmax[j]))
     return pos, spd
