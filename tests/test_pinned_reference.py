@@ -438,3 +438,36 @@ def test_a_solved_cartesian_path_over_the_velocity_limit_is_refused():
         make_reference(sc)
     assert e.value.kind == "velocity_limit" and e.value.t == 0.0
     assert e.value.problems == [e.value.problem]
+
+
+def _arm_urdf(path, l2="0.2"):
+    def link(n):
+        return (f'<link name="{n}"><inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia '
+                'ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+
+    def joint(n, p, c, axis, xyz):
+        return (f'<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/>'
+                f'<origin xyz="{xyz}"/><axis xyz="{axis}"/><limit lower="-3" upper="3" '
+                'effort="30" velocity="5"/></joint>')
+
+    body = (link("l1") + joint("j1", "base", "l1", "0 0 1", "0 0 0.2") + link("l2")
+            + joint("j2", "l1", "l2", "0 1 0", "0 0 0.2") + link("l3")
+            + joint("j3", "l2", "l3", "0 1 0", f"0 0 {l2}") + link("tip")
+            + '<joint name="jt" type="fixed"><parent link="l3"/><child link="tip"/>'
+            '<origin xyz="0.2 0 0"/></joint>')  # fmt: skip
+    path.write_text(f'<?xml version="1.0"?><robot name="arm"><link name="base"/>{body}</robot>')
+
+
+def test_the_ik_reference_of_a_file_is_recomputed_when_the_file_changes(tmp_path):
+    import os
+
+    p = tmp_path / "arm.urdf"
+    _arm_urdf(p)
+    base = Scenario.for_robot(p)
+    task = default_cartesian_task(base.robot_info())
+    sc = Scenario.from_dict({"robot": {"urdf": str(p)}, "reference": task,
+                             "time": {"duration_s": 0.01}, "metrics": {"rmse_window_s": [0, 0.01]}})  # fmt: skip
+    first = make_reference(sc)
+    assert make_reference(sc) is first
+    os.utime(p, ns=(p.stat().st_mtime_ns + 10**9,) * 2)  # the same file, touched: a new stamp
+    assert make_reference(sc) is not first

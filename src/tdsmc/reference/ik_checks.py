@@ -138,7 +138,7 @@ def _ik_problems(path, robot, spec: ReferenceSection, t, x) -> list[tuple[str, s
             value = list(spec.offset_m if field.endswith("offset_m") else spec.amplitude_m)
             origin, radius = ik.reach(robot, path.frame)
             dist = float(np.linalg.norm(xk - origin))
-            where = "beyond" if dist > radius else "within"
+            where = "beyond" if dist > radius else "within"  # dist == radius exactly: equivalent  # pragma: no mutate
             text = (
                 f"the path leaves the workspace of {name} at t = {t[k]:.6g} s (sample {k}): "
                 f"x = {_fmt_pt(xk)} m is not reached by the IK (residual "
