@@ -73,7 +73,8 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
-    # issue 19, item 9: sensors, the scenario checks, the resolve stage, the reference
+    # issue 19, item 9: sensors, the scenario checks, the resolve stage, the reference (a file
+    # whose functions few tests reach gets those tests only: its mutants run faster)
     "src/tdsmc/sensors.py": ["tests/test_pinned_sensors.py"],
     "src/tdsmc/scenario/fields.py": ["tests/test_pinned_scenario.py"],
     "src/tdsmc/scenario/sections.py": ["tests/test_pinned_scenario.py"],
@@ -82,11 +83,32 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_scenario_robot.py",
     ],
     "src/tdsmc/scenario/robot.py": ["tests/test_pinned_scenario_robot.py"],
-    "src/tdsmc/scenario/toml.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/scenario/toml.py": [
+        "tests/test_pinned_scenario.py::test_set_path_indices_both_ends",
+        "tests/test_pinned_scenario.py::test_limit_nesting_at_the_bound",
+        "tests/test_pinned_scenario.py::test_deep_data_is_reported_not_recursed",
+        "tests/test_pinned_scenario.py::test_robot_paths_relative_to_the_file",
+        "tests/test_pinned_scenario.py::test_toml_round_trip_and_parse_errors",
+        "tests/test_pinned_scenario.py::test_names_and_descriptions_of_changed_scenarios",
+    ],
     "src/tdsmc/resolve/preflight.py": ["tests/test_pinned_resolve.py"],
-    "src/tdsmc/resolve/feasibility.py": ["tests/test_pinned_resolve.py"],
-    "src/tdsmc/resolve/controller.py": ["tests/test_pinned_resolve.py"],
-    "src/tdsmc/resolve/tables.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/resolve/feasibility.py": [
+        "tests/test_pinned_resolve.py::test_feasibility_against_the_closed_form_inverse_dynamics",
+        "tests/test_pinned_resolve.py::test_infeasible_joints_both_sides_of_the_limit",
+        "tests/test_pinned_resolve.py::test_feasibility_problem_message",
+        "tests/test_pinned_resolve.py::test_tde_warning_threshold_both_sides",
+        "tests/test_pinned_resolve.py::test_check_report_lines",
+        "tests/test_pinned_resolve.py::test_mjcf_file_hints",
+    ],
+    "src/tdsmc/resolve/controller.py": [
+        "tests/test_pinned_resolve.py::test_funnel_must_contain_the_initial_error_both_sides",
+        "tests/test_pinned_resolve.py::test_named_controllers_get_the_papers_gains_on_the_paper_robot",
+        "tests/test_pinned_resolve.py::test_adaptive_box_from_the_robot",
+        "tests/test_pinned_resolve.py::test_a_robots_default_controller",
+    ],
+    "src/tdsmc/resolve/tables.py": [
+        "tests/test_pinned_resolve.py::test_loop_tables_of_the_paper_and_of_a_changed_plant",
+    ],
     "src/tdsmc/reference/build.py": ["tests/test_pinned_reference.py"],
     "src/tdsmc/reference/ik_checks.py": ["tests/test_pinned_reference.py"],
     "src/tdsmc/reference/paths.py": ["tests/test_pinned_reference.py"],
