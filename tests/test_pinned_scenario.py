@@ -585,3 +585,18 @@ def test_cross_field_rules_on_invalid_data_use_defaults_and_skip_failed_fields()
     assert sorted(p.split(":")[0] for p in ps) == ["seed", "sensors.delay_samples"]
     ps = problems({"seed": -1, "disturbance": {"random_std_nm": 1.0, "random_bandwidth_hz": 600.0}})
     assert sorted(p.split(":")[0] for p in ps) == ["disturbance.random_bandwidth_hz", "seed"]
+
+
+def test_unknown_robot_name_lists_the_bundled_ones_and_what_else_is_installed():
+    from tdsmc.robots.loader import BUNDLED, robot_names
+
+    with pytest.raises(ScenarioError) as e:
+        S.RobotSection(model="zzzq")
+    (msg,) = e.value.problems
+    more = len(robot_names()) - len(BUNDLED)
+    head = "model: got 'zzzq'; expected one of 'fara_at2', 'panda', 'ur5'"
+    if more:
+        assert msg == f"{head} or one of the {more} URDFs of example-robot-data"
+    else:
+        assert msg == f"{head} (pip install 'tdsmc[robots]' adds example-robot-data's)"
+    assert "did you mean" not in msg
