@@ -405,6 +405,11 @@ def test_documented_defaults():
     u = sc.uncertainty
     assert (u.inertia_scale, u.coriolis_scale, u.gravity_scale) == (0.85, 0.85, 0.85)
     assert (u.payload_kg, u.link_mass_scale, u.link_inertia_scale) == (0.0, 1.0, 1.0)
+    assert u.payload_com_m == (0.0, 0.0, 0.0) and u.payload_inertia_kgm2 == (0.0, 0.0, 0.0)
+    assert u.damping == (0.0, 0.0, 0.0) and u.armature == (0.0, 0.0, 0.0)
+    assert sc.actuator.lag_time_constant_s == 0.0 and sc.actuator.delay_samples == 0
+    assert sc.sensors.encoder_counts_per_rev == 0 and sc.sensors.position_noise_std_rad == 0.0
+    assert sc.sensors.velocity_noise_std_rad_s == 0.0
     assert sc.time.substeps == 2 and sc.seed == 0 and sc.name == "paper"
     assert sc.sensors.velocity_source == "measured" and sc.sensors.delay_samples == 0
     assert sc.initial.qd_rad_s == (0.0, 0.0, 0.0)
