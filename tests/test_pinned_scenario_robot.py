@@ -288,3 +288,10 @@ def test_for_robot_names_and_overrides():
     assert s.name == "ur5_task+overrides"
     s = Scenario.for_robot("ur5", name="x", time__duration_s=1.0, metrics__rmse_window_s=[0, 1])
     assert s.name == "x"
+
+
+def test_a_joint_task_given_for_another_robot_replaces_the_cartesian_default():
+    jr = {"center_rad": [0.0] * 6, "amplitude_rad": [0.1] * 6, "omega_rad_s": [1.0] * 6,
+          "phase_rad": [0.0] * 6}  # fmt: skip
+    sc = Scenario.from_dict({"robot": {"model": "ur5"}, "joint_reference": jr})
+    assert sc.reference is None and sc.joint_reference.amplitude_rad == (0.1,) * 6
