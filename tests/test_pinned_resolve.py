@@ -377,3 +377,13 @@ def test_memory_estimate_of_invalid_plants_is_the_closed_forms():
     with pytest.raises(ScenarioError) as e:
         P.preflight(sc, plant="nope", max_bytes=cf)
     assert len(e.value.problems) == 1
+
+
+def test_problem_and_feasibility_are_frozen():
+    import dataclasses
+
+    pf = P.preflight(short())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        pf.substeps = 3
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        FE.feasibility(pf.scenario, pf.reference).tau_max = None
