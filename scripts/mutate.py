@@ -99,6 +99,7 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_resolve.py::test_tde_warning_threshold_both_sides",
         "tests/test_pinned_resolve.py::test_check_report_lines",
         "tests/test_pinned_resolve.py::test_mjcf_file_hints",
+        "tests/test_pinned_resolve.py::test_problem_and_feasibility_are_frozen",
     ],
     "src/tdsmc/resolve/controller.py": [
         "tests/test_pinned_resolve.py::test_funnel_must_contain_the_initial_error_both_sides",
