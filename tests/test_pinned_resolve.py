@@ -387,3 +387,14 @@ def test_problem_and_feasibility_are_frozen():
         pf.substeps = 3
     with pytest.raises(dataclasses.FrozenInstanceError):
         FE.feasibility(pf.scenario, pf.reference).tau_max = None
+
+
+def test_memory_problem_blames_the_substeps_only_when_the_table_is_larger_than_the_rest():
+    sc = short()
+    tie = {"outputs": 600, "reference": 400, "disturbance_table": 1000}
+    assert P._memory_problem(sc, tie, 2000, 1000, None).startswith("time.duration_s: got 0.05;")
+    more = dict(tie, disturbance_table=1001)
+    assert P._memory_problem(sc, more, 2001, 1000, None).startswith("time.substeps: got 2;")
+    assert P._memory_problem(sc, more, 2001, 1000, 7).startswith("substeps: got 7;")
+    assert "(51 samples at 0.001 s: outputs 600 B, reference 400 B, disturbance table 1001 B)" in (
+        P._memory_problem(sc, more, 2001, 1000, 7))
