@@ -198,6 +198,12 @@ def test_loop_tables_of_the_paper_and_of_a_changed_plant():
     seed, std, bw = lt.random_disturbance
     assert seed == 9 and std.tolist() == [0.0, 2.0, 0.0] and bw == 20.0
     assert loop_tables(sc.with_overrides(sensors__delay_samples=2), ref).sensing.meas_delay == 2
+    noisy = loop_tables(sc.with_overrides(sensors__position_noise_std_rad=0.01), ref)
+    assert noisy.sensing.pos_noise.shape == (ref.n_samples, 3)  # one row per reference sample
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        noisy.K = 1.0
 
 
 # ------------------------------------------------------------------------------ controller

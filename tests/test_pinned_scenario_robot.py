@@ -51,6 +51,12 @@ def test_default_joint_task_formula():
     assert task["amplitude_rad"] == [round(x, 6) for x in want]
 
 
+def test_default_joint_task_is_rounded_to_six_decimals():
+    rb = fake(lo=[0.0], hi=[0.24691358], vmax=[100.0])
+    task = R.default_joint_task(rb)
+    assert task["center_rad"] == [0.123457] and task["amplitude_rad"] == [0.030864]
+
+
 def test_default_joint_task_home_and_nearer_limit():
     rb = fake(lo=[-1.0, -1.0], hi=[1.0, 1.0], vmax=[100.0, 100.0], names=["a", "b"])
     task = R.default_joint_task(rb, home={"b": 0.9})
