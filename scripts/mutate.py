@@ -100,12 +100,15 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_resolve.py::test_check_report_lines",
         "tests/test_pinned_resolve.py::test_mjcf_file_hints",
         "tests/test_pinned_resolve.py::test_problem_and_feasibility_are_frozen",
+        "tests/test_pinned_resolve.py::test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes",
     ],
     "src/tdsmc/resolve/controller.py": [
         "tests/test_pinned_resolve.py::test_funnel_must_contain_the_initial_error_both_sides",
         "tests/test_pinned_resolve.py::test_named_controllers_get_the_papers_gains_on_the_paper_robot",
         "tests/test_pinned_resolve.py::test_adaptive_box_from_the_robot",
         "tests/test_pinned_resolve.py::test_a_robots_default_controller",
+        "tests/test_pinned_resolve.py::test_adaptive_box_is_the_robot_as_described_not_the_true_plant",
+        "tests/test_pinned_resolve.py::test_adaptive_j_bar_of_the_wrong_length",
     ],
     "src/tdsmc/resolve/tables.py": [
         "tests/test_pinned_resolve.py::test_loop_tables_of_the_paper_and_of_a_changed_plant",

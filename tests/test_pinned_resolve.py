@@ -404,3 +404,35 @@ def test_memory_problem_blames_the_substeps_only_when_the_table_is_larger_than_t
     assert P._memory_problem(sc, more, 2001, 1000, 7).startswith("substeps: got 7;")
     assert "(51 samples at 0.001 s: outputs 600 B, reference 400 B, disturbance table 1001 B)" in (
         P._memory_problem(sc, more, 2001, 1000, 7))
+
+
+def test_adaptive_box_is_the_robot_as_described_not_the_true_plant():
+    from tdsmc import gains
+
+    sc = short(uncertainty__payload_kg=0.5)
+    base = REGISTRY["adaptive_tde"]()
+    box = {}
+    for true in (False, True):
+        _, Ms = gains.mass_along_reference(sc, true_plant=true)
+        box[true] = gains.adaptive_bounds(Ms, tuple(base.J_bar), base.j_min_ratio, base.j_max_ratio)
+    assert box[False][1] != box[True][1]  # the payload changes the box ...
+    assert C.controller_for(sc, "adaptive_tde").J_max == tuple(box[False][1])  # ... it is not used
+
+
+def test_adaptive_j_bar_of_the_wrong_length():
+    with pytest.raises(ControllerError, match=r"^ProposedParams.J_bar: got 2 entries; expected n_dof = 3$"):
+        C.controller_for(short(), REGISTRY["adaptive_tde"](J_bar=(0.4, 0.4)))
+
+
+def test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes(tmp_path):
+    import os
+
+    from tests.test_pinned_reference import _arm_urdf
+
+    p = tmp_path / "arm.urdf"
+    _arm_urdf(p)
+    sc = Scenario.for_robot(p, time__duration_s=0.02, metrics__rmse_window_s=[0, 0.02])
+    first = FE.feasibility(sc)
+    assert FE.feasibility(sc) is first
+    os.utime(p, ns=(p.stat().st_mtime_ns + 10**9,) * 2)
+    assert FE.feasibility(sc) is not first

@@ -36,7 +36,7 @@ def controller_for(scenario, controller) -> ControllerParams:
         ctrl = controller
         if isinstance(ctrl, ProposedParams):
             _checked_j_bar(scenario, tuple(ctrl.J_bar))
-    elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+    elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:  # equivalent: the scenario refuses a locked FARA AT2, and default_controller gives it the paper's gains  # pragma: no mutate
         ctrl = resolve(controller)
     else:
         ctrl = _default_controller_cached(scenario, controller, gains.default_controller)
@@ -69,7 +69,7 @@ def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:
     ``J`` in it must meet ``||I - M(q)^-1 J|| < 1`` on the whole reference, else
     :class:`~tdsmc.controllers.ControllerError` naming the field."""
     J_min, J_max = ctrl.J_min, ctrl.J_max
-    if J_min is None or J_max is None:
+    if J_min is None or J_max is None:  # equivalent: with both given the branch changes nothing (J_min <= J_bar is validated)  # pragma: no mutate
         lo, hi = _bounds_cached(scenario, tuple(ctrl.J_bar), ctrl.j_min_ratio, ctrl.j_max_ratio)
         J_min = lo if J_min is None else J_min
         J_max = hi if J_max is None else J_max
