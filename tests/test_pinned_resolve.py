@@ -427,7 +427,7 @@ def test_adaptive_j_bar_of_the_wrong_length():
 def test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes(tmp_path):
     import os
 
-    from tests.test_pinned_reference import _arm_urdf
+    from test_pinned_reference import _arm_urdf
 
     p = tmp_path / "arm.urdf"
     _arm_urdf(p)
