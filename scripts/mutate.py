@@ -101,6 +101,7 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_resolve.py::test_mjcf_file_hints",
         "tests/test_pinned_resolve.py::test_problem_and_feasibility_are_frozen",
         "tests/test_pinned_resolve.py::test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes",
+        "tests/test_pinned_resolve.py::test_mujoco_plant_agrees_with_the_compiled_one_on_the_paper_and_with_a_payload",
     ],
     "src/tdsmc/resolve/controller.py": [
         "tests/test_pinned_resolve.py::test_funnel_must_contain_the_initial_error_both_sides",

@@ -436,3 +436,8 @@ def test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes(tmp_pat
     assert FE.feasibility(sc) is first
     os.utime(p, ns=(p.stat().st_mtime_ns + 10**9,) * 2)
     assert FE.feasibility(sc) is not first
+
+
+def test_mujoco_plant_agrees_with_the_compiled_one_on_the_paper_and_with_a_payload():
+    assert FE.mujoco_plant_problems(short()) == []
+    assert FE.mujoco_plant_problems(short(uncertainty__payload_kg=0.5)) == []
