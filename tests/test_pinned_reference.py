@@ -471,3 +471,20 @@ def test_the_ik_reference_of_a_file_is_recomputed_when_the_file_changes(tmp_path
     assert make_reference(sc) is first
     os.utime(p, ns=(p.stat().st_mtime_ns + 10**9,) * 2)  # the same file, touched: a new stamp
     assert make_reference(sc) is not first
+
+
+def test_a_two_sample_path_that_jumps_blames_its_sample_time():
+    sc = Scenario().with_overrides({"time.duration_s": 0.05, "time.sample_time_s": 0.05,
+                                    "metrics.rmse_window_s": [0.0, 0.05],
+                                    "metrics.chattering_cutoff_hz": 5.0,
+                                    "reference.offset_m": [0.0, 0.0, 0.26],
+                                    "reference.amplitude_m": [0.2, 0.0, 0.0],
+                                    "reference.phase_rad": [math.pi / 2, 0.0, 0.0],
+                                    "reference.omega_rad_s": [40.0, 0.0, 0.0]})  # fmt: skip
+    assert sc.n_steps == 2
+    with pytest.raises(ReferencePathError) as e:
+        make_reference(sc)
+    assert e.value.kind == "jump" and e.value.t == 0.05
+    assert e.value.problem.startswith("time.sample_time_s: got 0.05; the sampling time is too "
+                                      "coarse for the path between t = 0 s and t = 0.05 s")  # fmt: skip
+    assert "(max omega * sample time = 2 rad per sample)" in e.value.problem
