@@ -301,3 +301,9 @@ def test_a_joint_task_given_for_another_robot_replaces_the_cartesian_default():
           "phase_rad": [0.0] * 6}  # fmt: skip
     sc = Scenario.from_dict({"robot": {"model": "ur5"}, "joint_reference": jr})
     assert sc.reference is None and sc.joint_reference.amplitude_rad == (0.1,) * 6
+
+
+def test_a_file_that_does_not_load_is_blamed_even_with_an_end_effector():
+    p = _problems({"robot": {"urdf": "/nonexistent/arm.urdf", "end_effector": "tool0"}})
+    assert len(p) == 1 and p[0].startswith("robot.urdf: got '/nonexistent/arm.urdf'; expected a "
+                                           "loadable robot")  # fmt: skip

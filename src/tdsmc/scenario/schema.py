@@ -215,7 +215,7 @@ class Scenario(_Model):
             data = _limit_nesting(data)
         try:
             sc = cls.model_validate(data)
-            if isinstance(data, Mapping) and data and not {"name", "description"} <= set(data):
+            if isinstance(data, Mapping) and data and not {"name", "description"} <= set(data):  # equivalent (<): given only these two, nothing else changed  # pragma: no mutate
                 changed = bool(_changes(sc, Scenario()))
                 update = {}
                 if "name" not in data and changed:
@@ -441,7 +441,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                     f"a sample time giving a finite number of steps over time.duration_s ({T!r})",
                 )
             )
-        elif abs(steps - round(steps)) > 1e-9 * steps:
+        elif abs(steps - round(steps)) > 1e-9 * steps:  # equivalent (>=): a step count off by exactly 1e-9 steps is not reachable  # pragma: no mutate
             problems.append(
                 (
                     ("time", "sample_time_s"),
