@@ -129,7 +129,7 @@ def _joint_reference(t, x, xd, xdd, rp, elbow, det_tol, q, qd, qdd):
     v = np.empty(3)
     for k in range(n):
         qk = _fara.ik(x[k], rp, elbow)
-        if not (math.isfinite(qk[0]) and math.isfinite(qk[1]) and math.isfinite(qk[2])):
+        if not (math.isfinite(qk[0]) and math.isfinite(qk[1]) and math.isfinite(qk[2])):  # equivalent index changes: ik() sets all three to NaN together  # pragma: no mutate
             return _OUT_OF_REACH, k, 0.0
         if k > 0:  # unwrap: stay within pi of the previous sample
             for j in range(3):
