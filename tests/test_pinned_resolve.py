@@ -444,3 +444,17 @@ def test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes(tmp_pat
 def test_mujoco_plant_agrees_with_the_compiled_one_on_the_paper_and_with_a_payload():
     assert FE.mujoco_plant_problems(short()) == []
     assert FE.mujoco_plant_problems(short(uncertainty__payload_kg=0.5)) == []
+
+
+def test_later_problems_of_a_scenario_file_name_the_file_and_a_name_does_not(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[time]\nduration_s = 0.05\n[metrics]\nrmse_window_s = [0.0, 0.05]\n")
+    with pytest.raises(ScenarioError) as e:
+        P.preflight(str(f), max_bytes=1)  # loads, then fails the memory check
+    assert e.value.source == str(f)
+    with pytest.raises(ScenarioError) as e:
+        P.preflight(f, max_bytes=1)
+    assert e.value.source == str(f)
+    with pytest.raises(ScenarioError) as e:
+        P.preflight("paper", max_bytes=1)
+    assert e.value.source is None
