@@ -79,6 +79,7 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
+<<<<<<< HEAD
     # robots/ (issue 19): pinned against scipy.spatial.transform and Pinocchio on small arms;
     # the fast tests only (the kernels run in pure Python here)
     "src/tdsmc/robots/urdf.py": ["tests/test_pinned_urdf.py"],
@@ -91,6 +92,52 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_robots.py::test_bundled_home_postures_are_the_upstream_srdf_default",
     ],
     "src/tdsmc/robots/rbd.py": ["tests/test_pinned_rbd.py", "tests/test_pinned_robots.py"],
+=======
+    # issue 19, item 9: sensors, the scenario checks, the resolve stage, the reference (a file
+    # whose functions few tests reach gets those tests only: its mutants run faster)
+    "src/tdsmc/sensors.py": ["tests/test_pinned_sensors.py"],
+    "src/tdsmc/scenario/fields.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/scenario/sections.py": ["tests/test_pinned_scenario.py"],
+    "src/tdsmc/scenario/schema.py": [
+        "tests/test_pinned_scenario.py",
+        "tests/test_pinned_scenario_robot.py",
+    ],
+    "src/tdsmc/scenario/robot.py": ["tests/test_pinned_scenario_robot.py"],
+    "src/tdsmc/scenario/toml.py": [
+        "tests/test_pinned_scenario.py::test_set_path_indices_both_ends",
+        "tests/test_pinned_scenario.py::test_limit_nesting_at_the_bound",
+        "tests/test_pinned_scenario.py::test_deep_data_is_reported_not_recursed",
+        "tests/test_pinned_scenario.py::test_robot_paths_relative_to_the_file",
+        "tests/test_pinned_scenario.py::test_toml_round_trip_and_parse_errors",
+        "tests/test_pinned_scenario.py::test_names_and_descriptions_of_changed_scenarios",
+    ],
+    "src/tdsmc/resolve/preflight.py": ["tests/test_pinned_resolve.py"],
+    "src/tdsmc/resolve/feasibility.py": [
+        "tests/test_pinned_resolve.py::test_feasibility_against_the_closed_form_inverse_dynamics",
+        "tests/test_pinned_resolve.py::test_infeasible_joints_both_sides_of_the_limit",
+        "tests/test_pinned_resolve.py::test_feasibility_problem_message",
+        "tests/test_pinned_resolve.py::test_tde_warning_threshold_both_sides",
+        "tests/test_pinned_resolve.py::test_check_report_lines",
+        "tests/test_pinned_resolve.py::test_mjcf_file_hints",
+        "tests/test_pinned_resolve.py::test_problem_and_feasibility_are_frozen",
+        "tests/test_pinned_resolve.py::test_feasibility_of_a_file_robot_is_recomputed_when_the_file_changes",
+        "tests/test_pinned_resolve.py::test_mujoco_plant_agrees_with_the_compiled_one_on_the_paper_and_with_a_payload",
+    ],
+    "src/tdsmc/resolve/controller.py": [
+        "tests/test_pinned_resolve.py::test_funnel_must_contain_the_initial_error_both_sides",
+        "tests/test_pinned_resolve.py::test_named_controllers_get_the_papers_gains_on_the_paper_robot",
+        "tests/test_pinned_resolve.py::test_adaptive_box_from_the_robot",
+        "tests/test_pinned_resolve.py::test_a_robots_default_controller",
+        "tests/test_pinned_resolve.py::test_adaptive_box_is_the_robot_as_described_not_the_true_plant",
+        "tests/test_pinned_resolve.py::test_adaptive_j_bar_of_the_wrong_length",
+    ],
+    "src/tdsmc/resolve/tables.py": [
+        "tests/test_pinned_resolve.py::test_loop_tables_of_the_paper_and_of_a_changed_plant",
+    ],
+    "src/tdsmc/reference/build.py": ["tests/test_pinned_reference.py"],
+    "src/tdsmc/reference/ik_checks.py": ["tests/test_pinned_reference.py"],
+    "src/tdsmc/reference/paths.py": ["tests/test_pinned_reference.py"],
+>>>>>>> mutC
 }
 
 _CMP = {

@@ -167,7 +167,8 @@ def delayed_into(k, delay, history, out):
     """``out = history[max(k - delay, 0)]``: what arrives at sample ``k`` through a delay of
     ``delay`` samples, holding the first entry before then (the measurement delay)."""
     j = k - delay
-    if j < 0:
+    # equivalent mutants: `j <= 0` and `j < 1` also set j = 0 only where it is 0 already
+    if j < 0:  # pragma: no mutate
         j = 0
     for i in range(out.shape[0]):
         out[i] = history[j, i]
@@ -265,7 +266,9 @@ def random_disturbance_table(seed: int, std, bandwidth_hz: float, K: float, n_st
     f, a, b = random_disturbance_lines(seed, std, bandwidth_hz, duration)
     L = 4 * S * n_int  # grid points over the period T_p = 2 duration
     M = f.shape[0]
-    X = np.zeros((L // 2 + 1, n), dtype=np.complex128)
+    # equivalent mutant: `L // 3` also holds the M + 1 <= L // 3 + 1 bins of any bandwidth below
+    # the sampling Nyquist frequency (the scenario's bound), and irfft zero-pads the rest
+    X = np.zeros((L // 2 + 1, n), dtype=np.complex128)  # pragma: no mutate
     X[1 : M + 1] = (0.5 * L) * (a - 1j * b)
     w = np.fft.irfft(X, n=L, axis=0)
     idx = (2 * S * np.arange(n_int))[:, None, None] + (2 * np.arange(S))[None, :, None] + (

@@ -129,7 +129,7 @@ def _joint_reference(t, x, xd, xdd, rp, elbow, det_tol, q, qd, qdd):
     v = np.empty(3)
     for k in range(n):
         qk = _fara.ik(x[k], rp, elbow)
-        if not (math.isfinite(qk[0]) and math.isfinite(qk[1]) and math.isfinite(qk[2])):
+        if not (math.isfinite(qk[0]) and math.isfinite(qk[1]) and math.isfinite(qk[2])):  # equivalent index changes: ik() sets all three to NaN together  # pragma: no mutate
             return _OUT_OF_REACH, k, 0.0
         if k > 0:  # unwrap: stay within pi of the previous sample
             for j in range(3):
@@ -254,7 +254,7 @@ def _path_error(status, k, val, t, x, spec, rp, elbow) -> ReferencePathError:
     return ReferencePathError(f"{field}: got {value!r}; {text}", kind, float(t[k]), _pt(xk))
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=8)  # equivalent: a cache size  # pragma: no mutate
 def _cached(time_key, spec: ReferenceSection, robot_key, elbow: int) -> Reference:
     duration, sample_time, n_steps = time_key
     t = np.arange(n_steps, dtype=np.float64) * sample_time
@@ -270,7 +270,7 @@ def joint_path(t: np.ndarray | float, spec: JointReferenceSection):
     return sinusoids(t, spec.center_rad, spec.amplitude_rad, spec.omega_rad_s, spec.phase_rad)
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=8)  # equivalent: a cache size  # pragma: no mutate
 def _cached_joint(time_key, spec: JointReferenceSection) -> Reference:
     duration, sample_time, n_steps = time_key
     t = np.arange(n_steps, dtype=np.float64) * sample_time

@@ -37,7 +37,7 @@ def controller_for(scenario, controller) -> ControllerParams:
         ctrl = controller
         if isinstance(ctrl, ProposedParams):
             _checked_j_bar(scenario, tuple(ctrl.J_bar))
-    elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:
+    elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:  # equivalent: the scenario refuses a locked FARA AT2, and default_controller gives it the paper's gains  # pragma: no mutate
         ctrl = resolve(controller)
     else:
         ctrl = _default_controller_cached(scenario, controller, gains.default_controller)
@@ -72,7 +72,7 @@ def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:
     ``J`` in it must meet ``||I - M(q)^-1 J|| < 1`` on the whole reference, else
     :class:`~tdsmc.controllers.ControllerError` naming the field."""
     J_min, J_max = ctrl.J_min, ctrl.J_max
-    if J_min is None or J_max is None:
+    if J_min is None or J_max is None:  # equivalent: with both given the branch changes nothing (J_min <= J_bar is validated)  # pragma: no mutate
         lo, hi = _bounds_cached(scenario, tuple(ctrl.J_bar), ctrl.j_min_ratio, ctrl.j_max_ratio)
         J_min = lo if J_min is None else J_min
         J_max = hi if J_max is None else J_max
@@ -84,7 +84,7 @@ def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:
     return ctrl
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _bounds_cached(scenario, J_bar, j_min_ratio, j_max_ratio):
     _, Ms = gains.mass_along_reference(scenario, true_plant=False)
     if Ms.shape[-1] != len(J_bar):
@@ -95,7 +95,7 @@ def _bounds_cached(scenario, J_bar, j_min_ratio, j_max_ratio):
     return J_min, J_max
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _checked_box(scenario, J_min, J_max):
     for field, J in (("J_min", J_min), ("J_max", J_max)):
         try:
@@ -106,16 +106,16 @@ def _checked_box(scenario, J_min, J_max):
             ) from None
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _checked_j_bar(scenario, J_bar):
     return gains.check_j_bar(scenario, J_bar)
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _checked_scheduled(scenario, beta):
     return gains.check_scheduled(scenario, beta)
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _default_controller_cached(scenario, name, make):
     return make(name, scenario)
