@@ -59,6 +59,7 @@ __all__ = [
     "TORQUE_GAINS",
     "adaptive_bounds",
     "check_j_bar",
+    "mass_along_reference_all",
     "choose_j_bar",
     "default_controller",
     "gain_scale",
@@ -106,6 +107,19 @@ def mass_along_reference(scenario, ref=None, *, true_plant: bool = True, stride=
     for m, k in enumerate(idx):
         rbd.crba_into(rb, np.ascontiguousarray(ref.q[k]), Ms[m], work)
     return ref.t[idx], Ms
+
+
+def mass_along_reference_all(scenario, ref=None, *, stride=REFERENCE_STRIDE):
+    """:func:`mass_along_reference` of the true plant, and with a payload added mid-run
+    (``uncertainty.payload_added_at_s > 0``) of the plant before it too, concatenated: the
+    plants a constant J_bar has to meet the TDE condition on."""
+    t, Ms = mass_along_reference(scenario, ref, stride=stride)
+    unc = scenario.uncertainty
+    if not unc.payload_changes:
+        return t, Ms
+    before = scenario.model_copy(update={"uncertainty": unc.without_payload()})
+    t0, M0 = mass_along_reference(before, ref, stride=stride)
+    return np.concatenate([t, t0]), np.concatenate([Ms, M0])
 
 
 def _eig_range(Ms: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -189,8 +203,10 @@ def _round_down(x: float) -> float:
 
 def check_j_bar(scenario, J_bar, ref=None) -> tuple[float, float]:
     """``(worst, t_worst)`` of the TDE condition for ``J_bar`` on the scenario's true plant
-    along its reference; raises :class:`~tdsmc.controllers.ControllerError` when it is >= 1."""
-    t, Ms = mass_along_reference(scenario, ref)
+    along its reference; raises :class:`~tdsmc.controllers.ControllerError` when it is >= 1.
+    With a payload added mid-run the plant with it and the plant without it are both checked on
+    the whole reference (:func:`mass_along_reference` of both)."""
+    t, Ms = mass_along_reference_all(scenario, ref)
     if len(J_bar) != Ms.shape[-1]:
         raise ControllerError(
             f"ProposedParams.J_bar: got {len(J_bar)} entries; expected n_dof = {Ms.shape[-1]}"

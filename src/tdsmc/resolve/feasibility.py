@@ -293,15 +293,24 @@ def check_report(pf) -> tuple[list[str], str | None]:
     joint, what the MuJoCo plant removed from the file (when checked for it), the TDE condition
     of the proposed controller's J_bar with its worst point; the warning near 1
     (:func:`tde_warning`) or None."""
-    from ..gains import REFERENCE_STRIDE, mass_along_reference, tde_condition
+    from ..gains import REFERENCE_STRIDE, mass_along_reference_all, tde_condition
     from ..reference import path_checks
     from ..robots.loader import mujoco_removed
     from .controller import controller_for
 
     sc, ref = pf.scenario, pf.reference
     ctrl = controller_for(sc, "proposed")
-    t, Ms = mass_along_reference(sc, ref)
+    t, Ms = mass_along_reference_all(sc, ref)
     lines = []
+    unc = sc.uncertainty
+    if unc.payload_changes:
+        from .tables import change_step
+
+        k = change_step(float(unc.payload_added_at_s), float(sc.time.sample_time_s))
+        lines.append(f"Plant change: the payload of {unc.payload_kg:g} kg added at "
+                     f"t = {k * sc.time.sample_time_s:.6g} s (sample {k}); the plant is without "
+                     "it before. The torque below is the plant's with it, the TDE condition "
+                     "is checked on both")  # fmt: skip
     checks = path_checks(sc, ref)
     if checks is not None:
         lines.append("Cartesian path, worst point of each check:")
@@ -319,7 +328,7 @@ def check_report(pf) -> tuple[list[str], str | None]:
                                          "applied as generalised force); " if removed else "")
                      + "its forward dynamics equal the compiled plant's")  # fmt: skip
     worst, k = tde_condition(Ms, ctrl.J_bar)
-    q = ref.q[k * REFERENCE_STRIDE]
+    q = ref.q[(k % (len(t) // 2 if unc.payload_changes else len(t))) * REFERENCE_STRIDE]
     lines.append(
         f"TDE condition, proposed J_bar = [{', '.join(f'{x:.4g}' for x in ctrl.J_bar)}]: worst "
         f"||I - M(q)^-1 J_bar|| = {worst:.4f} (< 1 needed) at t = {t[k]:.4g} s, "

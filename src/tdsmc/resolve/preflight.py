@@ -24,8 +24,10 @@ from ..scenario.errors import _did_you_mean, _show
 from ..scenario.files import _is_path
 from ..scenario.sections import _any_on
 from .feasibility import feasibility_problems, mujoco_plant_problems
+from .tables import change_step
 
-__all__ = ["PLANTS", "Problem", "check_substeps", "preflight", "run_memory"]
+__all__ = ["PLANTS", "Problem", "check_substeps", "plant_change_problems", "preflight",
+           "run_memory"]
 
 #: The plants a run can integrate on: the compiled closed form (the FARA AT2's equations, or
 #: any arm's compiled rigid-body tree) and MuJoCo.
@@ -211,11 +213,34 @@ def preflight(scenario: Any = "paper", controller: Any = None, plant: Any = "clo
         if ref is not None:
             problems.extend(_initial_problems(sc, ref))
             problems.extend(feasibility_problems(sc, ref))
-    if "mujoco" in plants:
+    change = plant_change_problems(sc, plants)
+    problems.extend(change)
+    if "mujoco" in plants and not change:
         problems.extend(mujoco_plant_problems(sc))
     if problems:
         raise error(problems, source=source)
     return Problem(sc, ctrl, plants, sub, ref, run_bytes)
+
+
+def plant_change_problems(sc: Scenario, plants=("closed-form",)) -> list[str]:
+    """The problems of a payload added mid-run (``uncertainty.payload_added_at_s > 0``): its
+    time must fall inside the run (a sample ``k < n_steps - 1``, so that some interval is
+    stepped with it), and it is simulated on the compiled plants only (the MuJoCo plant's
+    model is built once, with the payload or without)."""
+    unc = sc.uncertainty
+    if not unc.payload_changes:
+        return []
+    out = []
+    t = float(unc.payload_added_at_s)
+    T, K = float(sc.time.duration_s), float(sc.time.sample_time_s)
+    if not change_step(t, K) < sc.n_steps - 1:
+        out.append(f"uncertainty.payload_added_at_s: got {_show(t)}; expected a time inside the "
+                   f"run, 0 < t < time.duration_s - time.sample_time_s = {T - K!r} s")  # fmt: skip
+    if "mujoco" in plants:
+        out.append(f"uncertainty.payload_added_at_s: got {_show(t)}; expected 0 with the MuJoCo "
+                   "plant (a payload added mid-run is simulated on the compiled plant only: "
+                   "use plant='closed-form', or a payload on from the start)")  # fmt: skip
+    return out
 
 
 def _memory_problem(sc: Scenario, parts: dict[str, int], total: int, cap: int,

@@ -8,6 +8,7 @@ nominal model it is given) and the per-run work arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,7 @@ from ..reference import Reference, initial_state
 from ..scenario import Scenario
 from ..sensors import per_joint, sensing_for
 
-__all__ = ["LoopTables", "loop_tables"]
+__all__ = ["LoopTables", "change_step", "loop_tables"]
 
 
 @dataclass(frozen=True)
@@ -28,7 +29,12 @@ class LoopTables:
     form, ``fara_rp`` its packed parameters) or ``"tree"`` (every other case: ``robot`` as
     :func:`tdsmc.load_robot` gives it and ``plant_rbd`` the true plant,
     :func:`tdsmc.plant.true_plant`: payload, link scales, armature; the ``[uncertainty]``
-    damping is added to ``viscous``)."""
+    damping is added to ``viscous``).
+
+    A payload added mid-run (``uncertainty.payload_added_at_s > 0``, always on the tree):
+    ``plant_rbd`` is the plant with it, ``plant_rbd_before`` without it, and the loop steps
+    ``plant_rbd_before`` over the samples ``k < change_step`` (:func:`change_step`). With no
+    change ``plant_rbd_before`` is None and ``change_step`` 0."""
 
     robot_kind: str
     fara_rp: np.ndarray | None
@@ -50,6 +56,19 @@ class LoopTables:
     sensing: object
     #: the random disturbance: ``(seed, std per joint, bandwidth_hz)``, None when off
     random_disturbance: tuple | None
+    #: the plant before a payload added mid-run (None: no change)
+    plant_rbd_before: object = None
+    #: the first sample stepped with the payload (0: from the start)
+    change_step: int = 0
+
+
+def change_step(t_change: float, K: float) -> int:
+    """The first sample ``k`` with ``t_k = k K >= t_change`` (to 1e-9 of a sample: a time on the
+    grid is its own sample), 0 for ``t_change = 0``: the plant is stepped with the payload from
+    the interval ``[t_k, t_(k+1))`` on."""
+    if t_change <= 0.0:
+        return 0
+    return int(math.ceil(t_change / K - 1e-9))
 
 
 def loop_tables(scenario: Scenario, ref: Reference) -> LoopTables:
@@ -64,7 +83,8 @@ def loop_tables(scenario: Scenario, ref: Reference) -> LoopTables:
         random_dist = (int(scenario.seed), per_joint(dsec.random_std_nm, n),
                        float(dsec.random_bandwidth_hz))  # fmt: skip
     unc = scenario.uncertainty
-    fara_rp = robot = plant_rbd = None
+    fara_rp = robot = plant_rbd = plant_before = None
+    k_change = 0
     if scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints and (
         unc.plant_is_nominal
     ):
@@ -74,6 +94,10 @@ def loop_tables(scenario: Scenario, ref: Reference) -> LoopTables:
         robot_kind = "tree"
         robot = scenario.robot_info()
         plant_rbd = true_plant(robot, unc)
+        if unc.payload_changes:
+            plant_before = true_plant(robot, unc.without_payload())
+            k_change = change_step(float(unc.payload_added_at_s),
+                                   float(scenario.time.sample_time_s))  # fmt: skip
         viscous = viscous + np.asarray(unc.damping, dtype=np.float64)
     return LoopTables(
         robot_kind=robot_kind,
@@ -94,4 +118,6 @@ def loop_tables(scenario: Scenario, ref: Reference) -> LoopTables:
         max_qd=float(scenario.divergence.max_abs_qd_rad_s),
         sensing=sensing_for(scenario, n_steps=ref.q.shape[0]),
         random_disturbance=random_dist,
+        plant_rbd_before=plant_before,
+        change_step=k_change,
     )

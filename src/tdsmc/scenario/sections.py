@@ -260,6 +260,10 @@ class UncertaintySection(_Model):
       rotational inertia about its centre of mass scaled by ``link_mass_scale`` and
       ``link_inertia_scale``, and per-joint viscous ``damping`` (N·m·s/rad, added to the
       friction) and rotor ``armature`` (kg·m^2, added to M's diagonal).
+    * ``payload_added_at_s``: when the payload is attached (a payload picked up mid-run): 0,
+      on from the start; ``t > 0``, the plant is without it before the first sample time
+      ``t_k >= t`` and with it from that sample on (the compiled plants only; the time must
+      be inside the run, checked before it).
 
     With the defaults the plant is the robot as described (the paper's case).
     """
@@ -275,6 +279,34 @@ class UncertaintySection(_Model):
     link_inertia_scale: _num(gt=0, le=10) = 1.0
     damping: _vec(NonNeg, what="one per joint") = (0.0, 0.0, 0.0)
     armature: _vec(NonNeg, what="one per joint") = (0.0, 0.0, 0.0)
+    payload_added_at_s: _num(ge=0, le=1e9) = 0.0
+
+    @model_validator(mode="after")
+    def _check_payload_change(self) -> UncertaintySection:
+        if self.payload_added_at_s > 0.0 and not self.has_payload:
+            raise _Problems(
+                [(("payload_added_at_s",), self.payload_added_at_s,
+                  "0 when there is no payload (uncertainty.payload_kg = 0): nothing would "
+                  "be added")]  # fmt: skip
+            )
+        return self
+
+    @property
+    def has_payload(self) -> bool:
+        """True when a payload is carried (``payload_kg > 0``; the plant ignores a payload's
+        inertia without its mass)."""
+        return self.payload_kg > 0.0
+
+    @property
+    def payload_changes(self) -> bool:
+        """True when the payload is attached during the run (``payload_added_at_s > 0``)."""
+        return self.payload_added_at_s > 0.0
+
+    def without_payload(self) -> UncertaintySection:
+        """This section without its payload: the plant before ``payload_added_at_s``."""
+        return self.model_copy(update={"payload_kg": 0.0, "payload_com_m": (0.0, 0.0, 0.0),
+                                       "payload_inertia_kgm2": (0.0, 0.0, 0.0),
+                                       "payload_added_at_s": 0.0})  # fmt: skip
 
     @property
     def plant_is_nominal(self) -> bool:

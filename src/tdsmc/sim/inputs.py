@@ -50,6 +50,9 @@ class LoopInputs:
     sensing: object = None
     #: the random disturbance: ``(seed, std per joint, bandwidth_hz)``, None when off
     random_disturbance: tuple | None = None
+    #: the plant over samples ``k < change_step`` (a payload added mid-run; None: plant_model)
+    plant_before: object = None
+    change_step: int = 0
 
 
 def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> LoopInputs:
@@ -74,10 +77,13 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         scales = np.array([u.inertia_scale, u.coriolis_scale, u.gravity_scale], dtype=np.float64)
     if controller.model_terms == "gravity":  # M0 = 0, h0 = G0 (0 * x is exactly 0 or -0)
         scales = np.array([0.0, 0.0, scales[2]])
+    plant_before = None
     if tb.robot_kind == "fara_at2":
         plant_model = nominal_data = tb.fara_rp
     else:
         plant_model = tree_plant_data(tb.plant_rbd)
+        if tb.plant_rbd_before is not None:
+            plant_before = tree_plant_data(tb.plant_rbd_before)
         nominal_data = tree_plant_data(tb.plant_rbd if controller.name == "ctc" else tb.robot.rbd)
     return LoopInputs(
         kernel=type(controller).kernel,
@@ -107,6 +113,8 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         n_int=max(len(controller.internals), 1),
         sensing=tb.sensing,
         random_disturbance=tb.random_disturbance,
+        plant_before=plant_before,
+        change_step=int(tb.change_step),
     )
 
 
@@ -166,6 +174,12 @@ def _alloc_sensed(li: LoopInputs):
     return np.zeros((n_steps, n)), np.zeros((n_steps, n)), np.zeros((n_steps, n))
 
 
+def _before(li: LoopInputs):
+    """The plant of the samples before ``li.change_step`` (``plant_model`` itself when the plant
+    does not change, or for inputs built without it)."""
+    return li.plant_model if li.plant_before is None else li.plant_before
+
+
 def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
     if dist is None:
         dist = stage_disturbances(li)
@@ -176,7 +190,7 @@ def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
         loop = closed_loop_sensed(li.kernel, li.robot_kind)
         code, n_valid = loop(
             li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data,
-            li.q0, li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max,
+            _before(li), li.change_step, li.q0, li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max,
             li.viscous, li.coulomb, dist, li.max_q, li.max_qd, sn.q_step, sn.pos_noise,
             sn.vel_noise, sn.finite_difference, sn.meas_delay, sn.act_delay, sn.lag_T, *out,
             *extra,
@@ -184,8 +198,8 @@ def _run_closed_form(li: LoopInputs, dist: np.ndarray | None = None):
         return code, n_valid, out + extra
     loop = closed_loop(li.kernel, li.robot_kind)
     code, n_valid = loop(
-        li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data, li.q0,
-        li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous,
+        li.p, li.state.copy(), li.uses_model, li.scales, li.plant_model, li.nominal_data,
+        _before(li), li.change_step, li.q0, li.qd0, li.q_ref, li.qd_ref, li.qdd_ref, li.K, li.substeps, li.tau_max, li.viscous,
         li.coulomb, dist, li.max_q, li.max_qd, *out,
     )  # fmt: skip
     return code, n_valid, out

@@ -129,14 +129,17 @@ ROBOT_KINDS: dict[str, tuple] = {
 }
 
 
-def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, q0, qd0, q_ref, qd_ref,
-                 qdd_ref, K, substeps, tau_max, viscous, coulomb, dist, max_q, max_qd, out_q,
-                 out_qd, out_tau_cmd, out_tau_app, out_int):  # fmt: skip
+def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, plant_before,
+                 change_step, q0, qd0, q_ref, qd_ref, qdd_ref, K, substeps, tau_max, viscous,
+                 coulomb, dist, max_q, max_qd, out_q, out_qd, out_tau_cmd, out_tau_app,
+                 out_int):  # fmt: skip
     """The whole closed loop; returns ``(status_code, n_valid)``.
 
     ``plant_model`` is the true plant's data, ``nominal_data`` the model-based laws' nominal
     model (``scales`` = (s_M, s_C, s_G) applied to it); ``dist`` the disturbance at the RK4
-    stage times, :func:`tdsmc.plant.disturbance_table`.
+    stage times, :func:`tdsmc.plant.disturbance_table`. Over the samples ``k < change_step`` the
+    plant stepped is ``plant_before`` (a payload added mid-run, ``[uncertainty]
+    payload_added_at_s``; ``change_step = 0`` steps ``plant_model`` throughout).
 
     Writes samples ``0 .. n_valid-1`` of the output arrays (``out_int`` has shape
     ``(n_internals, n_steps, n)``, one contiguous block per internal signal); status 0 ok,
@@ -186,13 +189,14 @@ def _closed_loop(p, state, uses_model, scales, plant_model, nominal_data, q0, qd
                 out_int[j, k, i] = io[j, i]
         if k == n_steps - 1:
             break
-        PLANT_SUBSTEPS(k, q, qd, tau_app, h, substeps, plant_model, viscous, coulomb, dist)  # noqa: F821
+        plant = plant_model if k >= change_step else plant_before
+        PLANT_SUBSTEPS(k, q, qd, tau_app, h, substeps, plant, viscous, coulomb, dist)  # noqa: F821
     return 0, n_steps
 
 
-def _closed_loop_sensed(p, state, uses_model, scales, plant_model, nominal_data, q0, qd0, q_ref,
-                        qd_ref, qdd_ref, K, substeps, tau_max, viscous, coulomb, dist, max_q,
-                        max_qd, q_step, pos_noise, vel_noise, finite_difference, meas_delay,
+def _closed_loop_sensed(p, state, uses_model, scales, plant_model, nominal_data, plant_before,
+                        change_step, q0, qd0, q_ref, qd_ref, qdd_ref, K, substeps, tau_max,
+                        viscous, coulomb, dist, max_q, max_qd, q_step, pos_noise, vel_noise, finite_difference, meas_delay,
                         act_delay, lag_T, out_q, out_qd, out_tau_cmd, out_tau_app, out_int,
                         out_q_meas, out_qd_meas, out_tau_joint):  # fmt: skip
     """:func:`_closed_loop` with the sensor and actuator models of :mod:`tdsmc.sensors` (run only
@@ -205,7 +209,8 @@ def _closed_loop_sensed(p, state, uses_model, scales, plant_model, nominal_data,
     ``u_k = tau_applied[k - act_delay]`` (0 before); with ``lag_T > 0`` the joint torque follows
     the first-order lag exactly at every RK4 stage (:func:`lag_stages_into`), else it is
     ``u_k`` held. ``out_tau_joint[k]`` is the joint torque at ``t_k``. The plant, the status
-    checks and ``out_q, out_qd`` use the true state.
+    checks and ``out_q, out_qd`` use the true state; ``plant_before`` and ``change_step`` as
+    in :func:`_closed_loop`.
     """
     n_steps = q_ref.shape[0]
     n = q0.shape[0]
@@ -263,11 +268,12 @@ def _closed_loop_sensed(p, state, uses_model, scales, plant_model, nominal_data,
             out_tau_joint[k, i] = lag[i] if has_lag else u[i]
         if k == n_steps - 1:
             break
+        plant = plant_model if k >= change_step else plant_before
         if has_lag:
             lag_stages_into(k, u, lag, lag_T, h, substeps, dist, buf)
-            PLANT_SUBSTEPS(0, q, qd, zero, h, substeps, plant_model, viscous, coulomb, buf)  # noqa: F821
+            PLANT_SUBSTEPS(0, q, qd, zero, h, substeps, plant, viscous, coulomb, buf)  # noqa: F821
         else:
-            PLANT_SUBSTEPS(k, q, qd, u, h, substeps, plant_model, viscous, coulomb, dist)  # noqa: F821
+            PLANT_SUBSTEPS(k, q, qd, u, h, substeps, plant, viscous, coulomb, dist)  # noqa: F821
     return 0, n_steps
 
 
