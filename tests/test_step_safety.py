@@ -199,10 +199,7 @@ def test_huge_input_raises_instead_of_nan(name):
     state = ctrl.init(3)
     before = state.copy()
     q, qd, ref = _step_args()
-    if "rho" in ctrl.internals:  # ppc: the funnel's transformation bounds e: a finite torque
-        tau, new_state = step(state, 0.0, np.array([1e307, 0.0, 0.0]), qd, ref, **_kw(ctrl))
-        assert np.isfinite(tau).all() and np.isfinite(new_state).all()
-        return
+    # (ppc too: an error outside its funnel is handed to the proposed law, which refuses it)
     with pytest.raises(ControllerError) as info:
         step(state, 0.0, np.array([1e307, 0.0, 0.0]), qd, ref, **_kw(ctrl))
     assert isinstance(info.value, StepOutputError) and isinstance(info.value, ValueError)

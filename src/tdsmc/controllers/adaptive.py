@@ -15,8 +15,8 @@ joint with
 * the reaching-law gains ``dW_bar, m7, m8`` multiplied by a per-joint factor ``kappa`` in
   ``[gain_min, gain_max]`` that grows with ``|S|`` outside a boundary layer ``|S| <= gain_layer``
   and leaks back to ``gain_min`` inside it (``adaptive_gain``);
-* (``ppc``) the error replaced by the transformed error ``z = atanh(e / rho(t))`` of the funnel
-  ``rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf``, the law applied to ``z``.
+* (``ppc``) the error replaced by the transformed error ``eps = rho atanh(e / rho(t))`` of the
+  funnel ``rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf``, the law applied to ``eps``.
 
 With every rate zero each variant's torque equals the proposed law's bit for bit
 (tests/test_adaptive.py).
@@ -39,6 +39,8 @@ from .proposed import (
     S_K,
     S_TDE_APPLIED,
     SEARCH_SPACE,
+    ST_DTAU,
+    ST_GAMMA,
     ST_TAU,
     ST_TAUSAT,
     V_DW,
@@ -70,9 +72,10 @@ N_EVEC = 5
  X_XIMAX, X_JALPHA) = range(11)  # fmt: skip
 N_ESCALAR = 11
 # state after the proposed law's (6 n + 1): J_bar, acc_{k-1}, tau_{k-2}, tau_{k-3}, kappa (n each)
-# and the low-passed regression signals of the TDE law, dtau_f, dacc_f
-SE_J, SE_ACC, SE_TAU2, SE_TAU3, SE_KAPPA, SE_YF, SE_XF = range(7)
-N_ESTATE = 7
+# and the low-passed regression signals of the TDE law, dtau_f, dacc_f; ppc: 1 once the joint's
+# error has left its funnel (the joint runs the proposed law on its error from then on)
+SE_J, SE_ACC, SE_TAU2, SE_TAU3, SE_KAPPA, SE_YF, SE_XF, SE_OUT = range(8)
+N_ESTATE = 8
 #: the largest |e / rho| the funnel's transformation is evaluated at (beyond: clipped)
 XI_MAX = 1.0 - 1e-6
 
@@ -231,22 +234,23 @@ def funnel(t, rho0, rho_inf, lam):
 
 @njit_inline
 def _transformed_error(e, ed, rho, rho_d, rho_dd, xi_max):
-    """``z = atanh(xi)``, ``z'``, ``1 / b``, ``c / b`` with ``xi = e / rho`` (clipped to
-    ``xi_max``): ``z'' = b e'' + c`` (docs/adaptive.md, prescribed performance). ``1 / b =
-    rho (1 - xi^2)`` and ``c / b = rho (2 xi / (1 - xi^2)) xi'^2 - (2 xi' rho' + xi rho'')``
-    stay finite at the funnel's edge, where ``b`` and ``c`` do not."""
-    xi = e / rho
-    if xi > xi_max:
-        xi = xi_max
-    elif xi < -xi_max:
-        xi = -xi_max
+    """The funnel's error transformation in the error's own scale (docs/adaptive.md, section 4):
+    ``(eps, eps', 1 / b, c / b)`` with ``xi = e / rho``, ``eps = rho atanh(xi)`` (``= e + O(e^3 /
+    rho^2)`` near the centre, unbounded at the edge) and ``eps'' = b e'' + c``:
+
+        b = 1 / (1 - xi^2),   c / b = rho 2 xi xi'^2 / (1 - xi^2) + rho'' ((1 - xi^2) atanh(xi) - xi)
+
+    so near the funnel's centre the law sees the error with its own gains (``b -> 1``, ``c ->
+    0``), and only near the edge the barrier acts. Called only inside the funnel (``|xi| <
+    xi_max``, :func:`adaptive_kernel` checks; ``xi`` is clipped to it for safety)."""
+    xi = min(max(e / rho, -xi_max), xi_max)
     w = 1.0 - xi * xi
     xid = (ed - xi * rho_d) / rho
     z = 0.5 * math.log((1.0 + xi) / (1.0 - xi))
-    zd = xid / w
-    b_inv = rho * w
-    c_b = rho * (2.0 * xi / w) * xid * xid - (2.0 * xid * rho_d + xi * rho_dd)
-    return z, zd, b_inv, c_b
+    eps = rho * z
+    epsd = rho_d * z + rho * xid / w
+    c_b = rho * (2.0 * xi / w) * xid * xid + rho_dd * (w * z - xi)
+    return eps, epsd, w, c_b
 
 
 @njit_inline
@@ -288,13 +292,23 @@ def adaptive_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out,
         b_inv = 1.0
         c_b = 0.0
         rho = 0.0
+        transformed = False
         if funnel_on:
             rho, rho_d, rho_dd = funnel(t, p[v + E_RHO0 * n + i], p[v + E_RHOINF * n + i],
                                         p[v + E_L * n + i])  # fmt: skip
-            e, ed, b_inv, c_b = _transformed_error(e, ed, rho, rho_d, rho_dd, xi_max)
+            if state[se + SE_OUT * n + i] == 0.0:
+                if abs(e) < xi_max * rho:
+                    transformed = True
+                    e, ed, b_inv, c_b = _transformed_error(e, ed, rho, rho_d, rho_dd, xi_max)
+                elif e == e:  # left the funnel (a NaN error is passed on: the loop reports it)
+                    # from now on the proposed law on this joint's error, its auxiliary
+                    # system restarted (its state was in the transformed coordinates)
+                    state[se + SE_OUT * n + i] = 1.0
+                    state[ST_GAMMA * n + i] = 0.0
+                    state[ST_DTAU * n + i] = 0.0
         tau, S, gamma, w_hat, psi = proposed_joint(
             p, state, n, i, k, q[i], e, ed, qdd_ref[i], acc, jb, kappa * p[V_M7 * n + i],
-            kappa * p[V_M8 * n + i], kappa * p[V_DW * n + i], b_inv, c_b, funnel_on,
+            kappa * p[V_M8 * n + i], kappa * p[V_DW * n + i], b_inv, c_b, transformed,
         )  # fmt: skip
         tau_out[i] = tau
         int_out[0, i] = S
@@ -384,7 +398,7 @@ class PPCParams(ExtendedParams):
     internals: ClassVar[tuple[str, ...]] = ExtendedParams.internals + ("rho", "z")
 
     rho0: PerJoint = Field(0.3, description="funnel width at t = 0, rad")
-    rho_inf: PerJoint = Field(0.002, description="funnel width as t -> inf, rad")
+    rho_inf: PerJoint = Field(0.02, description="funnel width as t -> inf, rad")
     l: PerJoint = Field(2.0, description="funnel decay rate, 1/s")  # noqa: E741
 
     @model_validator(mode="after")
