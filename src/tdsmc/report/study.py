@@ -122,7 +122,7 @@ def _float_or_nan(v) -> float:
 def load_study_data(directory) -> StudyData:
     """Read a study folder (``DIR/study.db``) into a :class:`StudyData` (no simulation)."""
     from ..studies.spec import StudyError
-    from ..studies.store import PER_JOINT, Store
+    from ..studies.store import PER_JOINT, SCALARS, Store
 
     with Store(directory, create=False) as st:
         info = st.info()
@@ -147,7 +147,8 @@ def load_study_data(directory) -> StudyData:
             factors[p] = np.array(raw, dtype=object)
     columns = {f"{m}_{j}": np.array([_float_or_nan(v) for v in col(f"{m}_{j}")], dtype=float)
                for m in PER_JOINT for j in range(1, n + 1)}  # fmt: skip
-    columns["wall_time_s"] = np.array([_float_or_nan(v) for v in col("wall_time_s")], dtype=float)
+    for name in SCALARS:
+        columns[name] = np.array([_float_or_nan(v) for v in col(name)], dtype=float)
     data = StudyData(
         directory=str(directory),
         study_toml=info["study_toml"],

@@ -40,6 +40,8 @@ import sqlite3
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..io import dumps_strict
 from .spec import StudyError
 
@@ -151,7 +153,10 @@ PER_JOINT = (
     "chattering",
     "energy",
 )
-SCALARS = ("wall_time_s",)
+#: ``funnel_exit_time_s``: a run whose controller has a funnel (``ppc``), the first time its
+#: error left it on any joint (:func:`tdsmc.metrics.funnel_exit_time`), NULL if it never did
+#: or the controller has none (a store made before it has no column: read as NULL)
+SCALARS = ("wall_time_s", "funnel_exit_time_s")
 
 
 def metric_columns(n_dof: int) -> list[str]:
@@ -184,6 +189,14 @@ def result_row(res, n_dof: int, scenario=None) -> dict:
             row[f"{name}_{j + 1}"] = v if math.isfinite(v) else None
     w_s = res.wall_time_s
     row["wall_time_s"] = float(w_s) if w_s is not None and math.isfinite(w_s) else None
+    row["funnel_exit_time_s"] = None
+    rho = res.internals.get("rho") if res.internals else None
+    if rho is not None and rho.shape == res.q.shape:
+        from ..metrics import funnel_exit_time
+
+        ex = funnel_exit_time(res.t, res.q - res.q_ref, rho)
+        ex = ex[np.isfinite(ex)]
+        row["funnel_exit_time_s"] = float(ex.min()) if ex.size else None
     return row
 
 
@@ -334,10 +347,12 @@ class Store:
         info = self.info()
         paths = info["factor_paths"]
         metrics = metric_columns(info["n_dof"])
+        have = self._result_columns()
         cols = ["run_id", "condition", "controller", "seed", "status", "message", "t_stop"]
         sel = (["p.run_id", "p.condition", "p.controller", "p.seed",
                 "COALESCE(r.status, 'pending')", "r.message", "r.t_stop"]
-               + [f"p.{_q(p)}" for p in paths] + [f"r.{_q(m)}" for m in metrics])  # fmt: skip
+               + [f"p.{_q(p)}" for p in paths]
+               + [f"r.{_q(m)}" if m in have else "NULL" for m in metrics])  # fmt: skip
         sql = (f"SELECT {', '.join(sel)} FROM planned p LEFT JOIN results r "
                "ON r.run_id = p.run_id ORDER BY p.run_id")  # fmt: skip
         return cols + paths + metrics, self.con.execute(sql).fetchall()
@@ -346,10 +361,16 @@ class Store:
     def result(self, run_id: str) -> dict | None:
         info = self.info()
         cols = ["status", "message", "t_stop"] + metric_columns(info["n_dof"])
+        have = self._result_columns()
+        sel = [_q(c) if c in have else "NULL" for c in cols]
         row = self.con.execute(
-            f"SELECT {', '.join(map(_q, cols))} FROM results WHERE run_id = ?", (run_id,)
+            f"SELECT {', '.join(sel)} FROM results WHERE run_id = ?", (run_id,)
         ).fetchone()
         return None if row is None else dict(zip(cols, row, strict=True))
+
+    def _result_columns(self) -> set[str]:
+        """The columns of the results table (a store made by an older version has fewer)."""
+        return {r[1] for r in self.con.execute("PRAGMA table_info(results)").fetchall()}
 
     # -------------------------------------------------------------------------- writing
     @_guarded
@@ -404,6 +425,8 @@ class Store:
     @_guarded
     def insert_result(self, run_id: str, row: dict) -> bool:
         """Insert one result in its own transaction; False if the run already had one."""
+        if "funnel_exit_time_s" not in self._result_columns():  # a store of an older version
+            row = {k: v for k, v in row.items() if k != "funnel_exit_time_s"}
         cols = ["run_id", *row, "finished_utc"]
         vals = [run_id, *row.values(), time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())]
         cur = self.con.execute(
