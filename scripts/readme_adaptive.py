@@ -51,6 +51,17 @@ def _g(x: float, d: int = 2) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{d}g}"
 
 
+def _e(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.1e}"
+
+
+def _r(x: float) -> str:
+    """A ratio: two decimals between 0.1 and 10, else two significant digits."""
+    if not np.isfinite(x):
+        return "n/a"
+    return f"{x:.2f}" if 0.1 <= x < 10 else f"{x:.2g}"
+
+
 def paired(data, variant: str):
     """``(ratio per condition, failed variant runs, failed base runs, conditions)``: the ratio of
     the variant's worst-joint RMSE to the constant law's on each condition where both
@@ -133,11 +144,11 @@ def render(datas: dict) -> str:
                 continue
             q1, med, q3 = np.percentile(r, [25, 50, 75])
             fail = f", {fv} failed" if fv else ""
-            cells.append(f"{_g(med)}x ({_g(q1)}-{_g(q3)}), better in {int((r < 1).sum())}/"
+            cells.append(f"{_r(med)}x ({_r(q1)}-{_r(q3)}), better in {int((r < 1).sum())}/"
                          f"{r.size}{fail}: **{vd}**")  # fmt: skip
         planned = int((data.controller == BASE).sum())
         done_txt = f"{n_done}" + (f" of {planned}" if n_done < planned else "")
-        out.append(f"| {NAMES[robot]} | {done_txt} | {_g(float(np.median(base)) if base.size else np.nan)} rad | "
+        out.append(f"| {NAMES[robot]} | {done_txt} | {_e(float(np.median(base)) if base.size else np.nan)} rad | "
                    + " | ".join(cells) + " |")  # fmt: skip
     out.append("")
     # the funnel, the targets, where adaptation does not help
@@ -147,13 +158,17 @@ def render(datas: dict) -> str:
         if data is None:
             continue
         runs, left, first = funnel(data)
-        fv = results[(robot, "ppc")][1]
+        r, fv = results[(robot, "ppc")][0], results[(robot, "ppc")][1]
+        near = int((np.abs(r - 1.0) <= 0.05).sum())
         lines.append(f"{NAMES[robot]}: the error left the funnel in {left} of {runs} runs"
                      + (f" (earliest at {first:.3g} s)" if left else "")
-                     + (f", {fv} runs did not complete" if fv else ", none non-finite"))  # fmt: skip
+                     + (f", {fv} runs did not complete" if fv else ", none non-finite")
+                     + f", RMSE within 5 % of the constant law's in {near}/{r.size}")  # fmt: skip
     if lines:
         out += wrap_words("`ppc` (default funnel 0.3 -> 0.02 rad, l = 2/s): " + "; ".join(lines)
-                          + ".")  # fmt: skip
+                          + ". (Near the funnel's centre `ppc` is the proposed law: its "
+                          "transformation keeps the error's scale and acts only near the edge; "
+                          "a tighter funnel is a user's choice, docs/adaptive.md.)")  # fmt: skip
         out.append("")
     targets = []
     for robot in ("panda", "ur5"):
@@ -162,12 +177,12 @@ def render(datas: dict) -> str:
         best = min(((float(np.median(results[(robot, v)][0])), v) for v in J_LAWS
                     if results[(robot, v)][0].size), default=(np.nan, ""))  # fmt: skip
         met = np.isfinite(best[0]) and best[0] <= 0.1
-        targets.append(f"{NAMES[robot]}: best adaptive J̄ `{best[1]}` at {_g(best[0])}x the "
+        targets.append(f"{NAMES[robot]}: best adaptive J̄ `{best[1]}` at {_r(best[0])}x the "
                        f"constant law's RMSE (target 0.1x): **{'met' if met else 'missed'}**")
     if datas.get("fara_at2") is not None:
         worst = max((float(np.median(results[("fara_at2", v)][0])), v) for v in VARIANTS
                     if results[("fara_at2", v)][0].size)  # fmt: skip
-        fails = [f"`{v}` {_g(float(np.median(results[('fara_at2', v)][0])))}x" for v in VARIANTS
+        fails = [f"`{v}` {_r(float(np.median(results[('fara_at2', v)][0])))}x" for v in VARIANTS
                  if results[("fara_at2", v)][0].size
                  and float(np.median(results[("fara_at2", v)][0])) > 1.2]  # fmt: skip
         targets.append("FARA AT2, no variant worse than 1.2x: **"

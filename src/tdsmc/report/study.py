@@ -381,6 +381,35 @@ def distribution_figure(data: StudyData, metrics=None):
 # -------------------------------------------------------------------------------- tables
 
 
+def funnel_table(data: StudyData) -> Table | None:
+    """Per controller with a prescribed-performance funnel (``ppc``): the runs that finished,
+    how many left the funnel (column ``funnel_exit_time_s``) and the earliest exit; None when
+    no controller of the study has a funnel."""
+    from ..controllers import REGISTRY
+
+    rows = []
+    ex_all = data.columns.get("funnel_exit_time_s")
+    for c in data.controllers:
+        if c not in REGISTRY or "rho" not in REGISTRY[c].internals or ex_all is None:
+            continue
+        done = (data.controller == c) & data.done
+        ex = ex_all[done]
+        left = np.isfinite(ex)
+        rows.append((LABELS.get(c, c), int(done.sum()), int(left.sum()),
+                     float(ex[left].min()) if left.any() else None))  # fmt: skip
+    if not rows:
+        return None
+    return Table(
+        ("controller", "runs", "left_funnel", "earliest_exit_s"), rows, name="funnel",
+        labels=("controller", "runs finished", "runs whose error left the funnel",
+                "earliest exit (s)"),
+        formats=(None, None, None, lambda v: "never" if v is None else f"{v:.4g}"),
+        caption="The prescribed-performance funnel: in how many finished runs the true error "
+                "left it on some joint (|e_i| >= rho_i at a sample; docs/adaptive.md), and the "
+                "earliest such time.",
+    )
+
+
 def rates_table(data: StudyData) -> Table:
     """Per controller: runs, completed, failed by status, pending, saturation."""
     rows = []
@@ -567,6 +596,9 @@ def write_study_report(directory, out, *, workers: int | None = None,
         figs = draw_figures(specs, data, rd.path, formats=("png",), workers=workers)
         tables = {"rates": rates_table(data), "summary": summary_table(data),
                   "worst": worst_table(data)}  # fmt: skip
+        funnel = funnel_table(data)
+        if funnel is not None:
+            tables["funnel"] = funnel
         write_tables(tables.values(), rd.path)
         players = arm_players(data, directory, rd.path) if animation else []
         atomic_write_text(rd.path / "study.toml", data.study_toml)
