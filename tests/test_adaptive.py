@@ -206,3 +206,7 @@ def test_ablation_study_files(robot):
     assert study.samples >= 200
     assert set(study.controllers) == {"proposed", "adaptive_tde", "adaptive_s", "adaptive_gain",
                                       "ppc"}  # fmt: skip
+    # plant-side uncertainty with the payload picked up mid-run, and sensors on
+    assert {"uncertainty.link_mass_scale", "uncertainty.payload_kg",
+            "uncertainty.payload_added_at_s"} <= set(study.factor_paths)  # fmt: skip
+    assert study.base.sensors.active
