@@ -79,7 +79,6 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
-<<<<<<< HEAD
     # robots/ (issue 19): pinned against scipy.spatial.transform and Pinocchio on small arms;
     # the fast tests only (the kernels run in pure Python here)
     "src/tdsmc/robots/urdf.py": ["tests/test_pinned_urdf.py"],
@@ -92,7 +91,6 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_robots.py::test_bundled_home_postures_are_the_upstream_srdf_default",
     ],
     "src/tdsmc/robots/rbd.py": ["tests/test_pinned_rbd.py", "tests/test_pinned_robots.py"],
-=======
     # issue 19, item 9: sensors, the scenario checks, the resolve stage, the reference (a file
     # whose functions few tests reach gets those tests only: its mutants run faster)
     "src/tdsmc/sensors.py": ["tests/test_pinned_sensors.py"],
@@ -137,7 +135,6 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/reference/build.py": ["tests/test_pinned_reference.py"],
     "src/tdsmc/reference/ik_checks.py": ["tests/test_pinned_reference.py"],
     "src/tdsmc/reference/paths.py": ["tests/test_pinned_reference.py"],
->>>>>>> mutC
 }
 
 _CMP = {
