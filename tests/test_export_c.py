@@ -70,7 +70,7 @@ def paper(tmp_path_factory):
     return {
         "inp": inp,
         "files": res,
-        "step": CStep(so, "tdsmc_ctrl", inp.n_dof, inp.state_size),
+        "step": CStep(so, "tdsmc_ctrl", inp.n_dof, inp.state_size, inp.c_state_size),
         "plant": CPlant(so, "tdsmc_plant"),
         "dir": d,
     }
@@ -175,7 +175,8 @@ def test_panda_short_closed_loop_c_step_equals_simulate(tmp_path):
     out = export_c(sc, "proposed", out=tmp_path)
     inp = out.inputs
     assert inp.n_dof == 7 and inp.robot == "panda"
-    cs = CStep(build_shared(out.files, tmp_path), "tdsmc_ctrl", 7, inp.state_size)
+    cs = CStep(build_shared(out.files, tmp_path), "tdsmc_ctrl", 7, inp.state_size,
+               inp.c_state_size)
     res = tdsmc.simulate(sc, inp.controller)
     assert res.status == "ok"
     ref = tdsmc.preflight(sc).reference
@@ -231,8 +232,8 @@ def _compare_with_make_step(cs, params, n, K, tau_max, state, t, q, qd, qr, qdr,
 def test_any_input_same_torque_and_status_as_make_step(paper, data):
     n, inp = 3, paper["inp"]
     vec = st.lists(_values(), min_size=n, max_size=n).map(np.array)
-    # a state from a short run (history, gamma), then perturbed: k, entries, signs
-    state = paper["step"].init()
+    # a state (tdsmc's layout, the C step gets a fresh cache): k, entries, signs
+    state = inp.controller.init(n)
     k = data.draw(st.integers(0, 5), label="k")
     state[-1] = float(k)
     state[:-1] = data.draw(st.lists(st.one_of(st.floats(-50, 50), st.sampled_from(_SPECIAL)),
@@ -255,7 +256,8 @@ def test_variants_match_make_step(tmp_path, variant):
     sc = tdsmc.load_scenario("paper").replace("limits.tau_max", (5.0, 1e3, 30.0))
     out = export_c(sc, params, out=tmp_path)
     inp = out.inputs
-    cs = CStep(build_shared(out.files, tmp_path), "tdsmc_ctrl", 3, inp.state_size)
+    cs = CStep(build_shared(out.files, tmp_path), "tdsmc_ctrl", 3, inp.state_size,
+               inp.c_state_size)
     rng = np.random.default_rng(7)
     for i in range(400):
         state = np.concatenate([rng.normal(0, 10.0 ** rng.integers(-6, 2), 18), [i % 5]])
@@ -282,6 +284,29 @@ def test_null_pointers_give_bad_input(paper):
     assert isinstance(ctypes.sizeof(ctypes.c_double), int)
 
 
+@needs_cc
+def test_state_written_between_samples_stays_exact(paper, paper_run):
+    """The C state's cache (the last sample's fixed-time term of eq. 31) is used only while the
+    gamma it was computed from is unchanged: a state whose gamma is written between two samples
+    (as a user restoring a state from Python does) gives make_step's torque and state."""
+    inp, cs = paper["inp"], paper["step"]
+    ref = tdsmc.preflight(inp.scenario).reference
+    res = paper_run
+    step = inp.controller.make_step(3, sample_time=inp.sample_time, tau_max=inp.tau_max)
+    c_state, py_state = cs.init(), inp.controller.init(3)
+    tau = np.empty(3)
+    n = inp.state_size
+    for k in range(400):
+        args = (res.q[k], res.qd[k], ref.q[k], ref.qd[k], ref.qdd[k])
+        if k % 50 == 49:  # gamma written from outside on both sides
+            py_state[12:15] *= 1.0 + 1e-3 * (k % 7)
+            c_state[12:15] = py_state[12:15]
+        assert cs.step_into(c_state, k * 1e-3, *args, tau) == 0
+        tau_n, py_state = step(py_state, k * 1e-3, args[0], args[1], args[2:])
+        assert np.array_equal(tau, tau_n), k
+        assert np.array_equal(c_state[:n], py_state), k
+
+
 # ------------------------------------------------------------------------- the C itself
 
 
@@ -295,7 +320,7 @@ def test_only_libm_no_writable_globals(paper, tmp_path):
     undefined = set(subprocess.run(["nm", "-u", "--format=just-symbols", str(obj)],
                                    capture_output=True, text=True, check=True).stdout.split())
     undefined = {s.split("@")[0] for s in undefined} - {"_GLOBAL_OFFSET_TABLE_"}
-    assert undefined <= {"pow", "fmin", "fmax", "fabs"}, undefined
+    assert undefined <= {"pow", "fma"}, undefined  # libm only
     sizes = subprocess.run(["size", "-A", str(obj)], capture_output=True, text=True,
                            check=True).stdout  # fmt: skip
     for section in (".data", ".bss"):
@@ -316,7 +341,7 @@ def test_zig_cc_build_is_bit_identical(paper, paper_run, tmp_path):
     """The export built by `python -m ziglang cc` (what a machine without cc uses) runs the
     paper's first 3 s to the same bits."""
     so = build_shared(paper["files"].files, tmp_path, compiler=zig_compiler())
-    cs = CStep(so, "tdsmc_ctrl", 3, paper["inp"].state_size)
+    cs = CStep(so, "tdsmc_ctrl", 3, paper["inp"].state_size, paper["inp"].c_state_size)
     cp = CPlant(so, "tdsmc_plant")
     res = paper_run
     K = paper["inp"].sample_time

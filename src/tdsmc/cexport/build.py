@@ -77,14 +77,18 @@ _dptr = ctypes.POINTER(ctypes.c_double)
 class CStep:
     """An exported controller loaded with ctypes: ``init()`` and ``step(...)`` on numpy arrays.
 
-    ``step(state, t, q, qd, q_ref, qd_ref, qdd_ref)`` -> ``(status, tau_applied)``; ``state`` is
-    a float64 array of the law's state size (the layout of ``params.init(n)``), updated in place
-    on success (status 0) and left unchanged otherwise.
+    The C state is ``c_state_size`` doubles: tdsmc's state layout (``state_size``, that of
+    ``params.init(n)``) followed by the law's cache (docs/deployment.md). ``init()`` returns a
+    fresh C state. ``step(state, t, q, qd, q_ref, qd_ref, qdd_ref)`` -> ``(status,
+    tau_applied)`` takes a C state, or a tdsmc state (``state_size`` doubles, given an empty
+    cache); it is updated in place on success (status 0) and left unchanged otherwise.
     """
 
-    def __init__(self, library, prefix: str, n_dof: int, state_size: int):
+    def __init__(self, library, prefix: str, n_dof: int, state_size: int,
+                 c_state_size: int | None = None):  # fmt: skip
         self.lib = ctypes.CDLL(str(library))
         self.n_dof, self.state_size, self.prefix = int(n_dof), int(state_size), prefix
+        self.c_state_size = int(state_size if c_state_size is None else c_state_size)
         self._init = getattr(self.lib, f"{prefix}_init")
         self._init.argtypes = [ctypes.c_void_p]
         self._init.restype = None
@@ -94,12 +98,13 @@ class CStep:
         self._tau = np.zeros(self.n_dof)
 
     def init(self) -> np.ndarray:
-        state = np.full(self.state_size, np.nan)
+        state = np.full(self.c_state_size, np.nan)
         self._init(state.ctypes.data)
         return state
 
     def step_into(self, state, t, q, qd, q_ref, qd_ref, qdd_ref, tau) -> int:
-        """:meth:`step` writing into ``tau``; every array C-contiguous float64 (not checked)."""
+        """:meth:`step` writing into ``tau``; ``state`` a C state (``c_state_size``), every
+        array C-contiguous float64 (not checked)."""
         return self._step(state.ctypes.data, t, q.ctypes.data, qd.ctypes.data, q_ref.ctypes.data,
                           qd_ref.ctypes.data, qdd_ref.ctypes.data, tau.ctypes.data)  # fmt: skip
 
@@ -120,11 +125,20 @@ class CStep:
         for a in arrs:
             if a.shape != (self.n_dof,):
                 raise ValueError(f"expected arrays of shape ({self.n_dof},), got {a.shape}")
+        sizes = {self.state_size, self.c_state_size}
         if not (isinstance(state, np.ndarray) and state.dtype == np.float64
-                and state.flags.c_contiguous and state.shape == (self.state_size,)):  # fmt: skip
-            raise ValueError(f"state: expected a C-contiguous float64 array of {self.state_size}")
+                and state.flags.c_contiguous and state.ndim == 1
+                and state.shape[0] in sizes):  # fmt: skip
+            raise ValueError(f"state: expected a C-contiguous float64 array of "
+                             f"{' or '.join(str(x) for x in sorted(sizes))}")  # fmt: skip
+        full = state
+        if state.shape[0] != self.c_state_size:  # a tdsmc state: a fresh cache after it
+            full = self.init()
+            full[: self.state_size] = state
         tau = np.empty(self.n_dof)
-        code = self.step_into(state, float(t), *arrs, tau)
+        code = self.step_into(full, float(t), *arrs, tau)
+        if full is not state:
+            state[:] = full[: self.state_size]
         return code, tau
 
 

@@ -62,7 +62,11 @@ def _proposed_context(inp: ExportInputs) -> dict:
         (P.S_R3, "R3", "r3, eq. (52)"), (P.S_H3, "H3", "h3, eq. (52)"),
         (P.S_K, "K", "the sampling period = the TDE delay, s"),
     ]  # fmt: skip
-    scalars = [(name, c_literal(p[o + idx]), comment) for idx, name, comment in scal_names]
+    # the exponents and the P(.) constants of eqs. (31), (52) are baked into the functions
+    # that use them (see their comments); these are the ones the code reads by name
+    used = ("A2", "R2", "H2", "CHI", "K")
+    scalars = [(name, c_literal(p[o + idx]), comment) for idx, name, comment in scal_names
+               if name in used]  # fmt: skip
     return {
         "vectors": vectors,
         "scalars": scalars,
@@ -77,6 +81,14 @@ def _proposed_context(inp: ExportInputs) -> dict:
             ("dtau", "the previous Delta_tau = tau_sat - tau_cmd, eq. (32)"),
             ("k", "the number of samples taken"),
         ],
+        "state_what": "TDE's delayed positions and torques and the auxiliary state gamma",
+        "cache_fields": [
+            ("aux_gamma", "the gamma of aux_term below"),
+            ("aux_term", "the fixed-time term of eq. (31) at aux_gamma"),
+        ],
+        "cache_size": inp.c_state_size - inp.state_size,
+        # the exponents and P(.) constants as numbers: the C is specialised to them
+        "ex": {name.lower(): float(p[o + idx]) for idx, name, _ in scal_names},
     }
 
 
@@ -100,6 +112,8 @@ def render(inp: ExportInputs, prefix: str = "tdsmc_ctrl") -> dict[str, str]:
         "K": inp.sample_time,
         "tau_max": [c_literal(v) for v in inp.tau_max],
         "state_size": inp.state_size,
+        "cache_size": 0,
+        "cache_fields": [],
         "version": _version(),
         "controller": ctrl.name,
         "params_class": type(ctrl).__name__,

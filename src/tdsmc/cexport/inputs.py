@@ -16,6 +16,9 @@ import numpy as np
 
 #: controllers the exporter can write, and the robots each one can run on
 MODEL_FREE = ("proposed",)
+#: doubles per joint of each law's C state after tdsmc's state layout (a cache of the last
+#: sample's work; docs/deployment.md)
+CACHE_PER_JOINT = {"proposed": 2}
 MODEL_BASED: tuple[str, ...] = ()  # the baselines need the nominal model in C: not exported yet
 
 
@@ -46,6 +49,11 @@ class ExportInputs:
     plant: PlantInputs | None = None
     #: why there is no plant (``plant`` None), for the error message
     no_plant_reason: str = ""
+
+    @property
+    def c_state_size(self) -> int:
+        """Doubles in the C state struct: tdsmc's ``state_size`` followed by the law's cache."""
+        return self.state_size + self.n_dof * CACHE_PER_JOINT.get(self.controller.name, 0)
 
 
 @dataclass(frozen=True)

@@ -124,7 +124,7 @@ def rt_bench(scenario="paper", controller=None, *, robot=None, params=None,
             s, w, m = _python_loop(call_py, plant, n_periods, rate, K)
             results["python"] = (s, w, m)
         if "ctypes" in modes:
-            cs = CStep(so, "tdsmc_ctrl", inp.n_dof, inp.state_size)
+            cs = CStep(so, "tdsmc_ctrl", inp.n_dof, inp.state_size, inp.c_state_size)
             st = cs.init()
             tau = np.empty(inp.n_dof)
             bound = {}

@@ -17,6 +17,27 @@ def c_literal(x) -> str:
     return text
 
 
+def power_form(c) -> tuple:
+    """How the generated C computes ``x^c`` (``x >= 0``, a constant exponent ``c > 0``) so that
+    it is libm's ``pow(x, c)`` to the bit, as tdsmc's compiled kernel computes it (there the
+    exponents are run-time values): ``("one",)`` x itself (pow(x, 1) = x exactly);
+    ``("square",)`` for c = 2, :c:func:`square_as_pow` (x * x where pow cannot round otherwise);
+    ``("pw", literal)`` for c = 0.5, through a function pointer the compiler cannot fold;
+    ``("pow", literal)`` libm's pow called directly (gcc and clang fold pow(x, c) only for
+    c = 2, -1 and, in some modes, 0.5).
+    """
+    c = float(c)
+    if not c > 0.0:
+        raise ValueError(f"power_form: expected an exponent > 0, got {c!r}")
+    if c == 1.0:
+        return ("one",)
+    if c == 2.0:
+        return ("square",)
+    if c == 0.5:
+        return ("pw", c_literal(c))
+    return ("pow", c_literal(c))
+
+
 def _env():
     import jinja2
 
@@ -29,6 +50,7 @@ def _env():
         autoescape=False,
     )
     env.filters["c"] = c_literal
+    env.globals["power_form"] = power_form
     return env
 
 
