@@ -525,9 +525,9 @@ def test_cli_export_c_bad_input_all_at_once(tmp_path):
 
     (tmp_path / "file").write_text("x")
     r = CliRunner().invoke(app, ["export-c", "--out", str(tmp_path / "file"), "--controller",
-                                 "ntsmc", "--prefix", "9bad"])  # fmt: skip
+                                 "pdg", "--prefix", "9bad"])  # fmt: skip
     assert r.exit_code == 2
-    for text in ("prefix: got '9bad'", "controller: got 'ntsmc'", "is not a folder"):
+    for text in ("prefix: got '9bad'", "controller: got 'pdg'", "is not a folder"):
         assert text in r.output
     assert "Traceback" not in r.output
     r = CliRunner().invoke(app, ["export-c", "--robot", "panda", "--plant", "--out",
@@ -566,6 +566,8 @@ def test_rt_bench_writes_table_figure_and_samples(tmp_path):
         assert 0 <= res["deadline_misses"] <= 200
     assert rep["machine"]["logical_cpus"] >= 1 and len(rep["machine"]["load_average_1_5_15"]) == 3
     assert "| native C loop |" in (out / "rt_bench.md").read_text()
+    setup = rep["results"]["native"]["rt_setup"]  # what the native loop got, said plainly
+    assert setup.startswith("mlockall ") and "SCHED_FIFO" in setup, setup
     assert (out / "rt_bench.png").stat().st_size > 10_000
     verify_run_dir(out)
 

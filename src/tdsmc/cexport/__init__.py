@@ -5,8 +5,13 @@ From a scenario (robot, controller, gains, J_bar, torque limits, sample time) it
 I/O, every parameter baked in as ``static const`` data; ``<prefix>_init`` and ``<prefix>_step``
 (the applied torque of eq. 33, as ``make_step`` returns it by default, and a status code). The
 C is generated from the Jinja2 templates of ``tdsmc/cexport/templates`` and reproduces the
-compiled kernel's arithmetic operation for operation (``tests/test_export_c.py`` runs it
-closed-loop in place of the compiled step: equal to 1e-12, in practice to the bit).
+compiled kernel's arithmetic operation for operation, specialised to the exported gains (the
+exponents are constants: equal powers shared, pow(x, 1) = x, x^2 as pow returns it, the
+previous sample's fixed-time term cached); ``tests/test_export_c.py`` and
+``tests/test_export_c_laws.py`` run it closed-loop in place of the compiled step: equal to
+1e-12, in fact to the bit. Exportable: the proposed law and the adaptive laws (adaptive_tde,
+adaptive_s, adaptive_gain, ppc) for any arm; the model-based baselines (ntsmc, nftsmc, gntsmc,
+ctc) for the FARA AT2's closed form, whose nominal model J0, V0, G0 the C step evaluates.
 
 With ``plant=True`` (the FARA AT2 on its closed form only) it also writes ``<plant_prefix>.h``
 and ``.c``: the closed-form plant of eq. (25) with the scenario's friction, disturbance and RK4

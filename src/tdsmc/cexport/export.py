@@ -82,6 +82,7 @@ def _proposed_context(inp: ExportInputs) -> dict:
             ("k", "the number of samples taken"),
         ],
         "state_what": "TDE's delayed positions and torques and the auxiliary state gamma",
+        "uses": ("sgn", "signed_power", "pw", "square_as_pow"),
         "cache_fields": [
             ("aux_gamma", "the gamma of aux_term below"),
             ("aux_term", "the fixed-time term of eq. (31) at aux_gamma"),
@@ -89,10 +90,126 @@ def _proposed_context(inp: ExportInputs) -> dict:
         "cache_size": inp.c_state_size - inp.state_size,
         # the exponents and P(.) constants as numbers: the C is specialised to them
         "ex": {name.lower(): float(p[o + idx]) for idx, name, _ in scal_names},
+        "adaptive": False,
+        "funnel_on": False,
+        "j_rate": 0.0,
+        "j_law": 0.0,
+        "g_rate": 0.0,
     }
 
 
+def _adaptive_context(inp: ExportInputs) -> dict:
+    """The adaptive laws of tdsmc.controllers.adaptive (adaptive_tde, adaptive_s, adaptive_gain,
+    ppc): the proposed law's C with J_bar and the gain factor kappa in the state."""
+    from ..controllers import adaptive as A
+    from ..controllers import proposed as P
+
+    ctx = _proposed_context(inp)
+    n, p = inp.n_dof, inp.packed
+    v = P.N_VEC * n + P.N_SCALAR  # the extended vectors
+    x = (P.N_VEC + A.N_EVEC) * n + P.N_SCALAR  # the extended scalars
+    sc = {name: float(p[x + idx]) for idx, name in (
+        (A.X_LAW, "law"), (A.X_JRATE, "j_rate"), (A.X_JEXC, "j_exc"), (A.X_GRATE, "g_rate"),
+        (A.X_GLEAK, "g_leak"), (A.X_GLAYER, "g_layer"), (A.X_GMIN, "g_min"),
+        (A.X_GMAX, "g_max"), (A.X_FUNNEL, "funnel"), (A.X_XIMAX, "xi_max"),
+        (A.X_JALPHA, "j_alpha"))}  # fmt: skip
+    vec = lambda idx: [c_literal(val) for val in p[v + idx * n:v + (idx + 1) * n]]  # noqa: E731
+    funnel_on = sc["funnel"] > 0.5
+    vectors, scalars = list(ctx["vectors"]), list(ctx["scalars"])
+    if sc["j_rate"] > 0.0:
+        vectors += [("J_MIN", vec(A.E_JMIN), "J_min, the box J_bar adapts in, kg·m^2"),
+                    ("J_MAX", vec(A.E_JMAX), "J_max, kg·m^2")]  # fmt: skip
+        scalars += [("J_RATE", c_literal(sc["j_rate"]), "J_bar adaptation rate per sample"),
+                    ("J_EXC", c_literal(sc["j_exc"]), "regularisation of the update")]  # fmt: skip
+        if sc["law"] == 1.0:
+            scalars.append(("J_ALPHA", c_literal(sc["j_alpha"]),
+                            "low-pass gain of the regression signals"))  # fmt: skip
+    if sc["g_rate"] > 0.0:
+        scalars += [("G_RATE", c_literal(sc["g_rate"]), "kappa growth rate, 1/s"),
+                    ("G_LEAK", c_literal(sc["g_leak"]), "kappa leak rate, 1/s"),
+                    ("G_LAYER", c_literal(sc["g_layer"]), "the boundary layer |S|, rad/s"),
+                    ("G_MIN", c_literal(sc["g_min"]), "kappa's floor"),
+                    ("G_MAX", c_literal(sc["g_max"]), "kappa's ceiling")]  # fmt: skip
+    if funnel_on:
+        vectors += [("RHO0", vec(A.E_RHO0), "funnel width at t = 0, rad"),
+                    ("RHO_INF", vec(A.E_RHOINF), "funnel width as t -> inf, rad"),
+                    ("L_FUNNEL", vec(A.E_L), "funnel decay rate, 1/s")]  # fmt: skip
+        scalars.append(("XI_MAX", c_literal(sc["xi_max"]),
+                        "the largest |e / rho| the transformation is evaluated at"))  # fmt: skip
+    ctx.update(
+        vectors=vectors,
+        scalars=scalars,
+        adaptive=True,
+        funnel_on=funnel_on,
+        j_rate=sc["j_rate"],
+        j_law=sc["law"],
+        g_rate=sc["g_rate"],
+        state_fields=ctx["state_fields"] + [
+            ("J_bar", "the adapted J_bar, kg·m^2"),
+            ("acc_prev", "the previous delayed acceleration, rad/s^2"),
+            ("tau2", "the torque two samples back, N·m"),
+            ("tau3", "the torque three samples back, N·m"),
+            ("kappa", "the reaching-law gain factor"),
+            ("yf", "the low-passed torque difference of the J_bar law"),
+            ("xf", "the low-passed acceleration difference of the J_bar law"),
+        ],
+        state_what="TDE's delayed positions and torques, the auxiliary state gamma, the "
+        "adapted J_bar and gain factor and the adaptation's memory",
+    )
+    return ctx
+
+
+def _model_based_context(inp: ExportInputs) -> dict:
+    """The model-based baselines (ntsmc, nftsmc, gntsmc, ctc) on the FARA AT2's closed form."""
+    from ..robots.fara_at2 import PARAM_NAMES
+
+    ctrl, sc, n = inp.controller, inp.scenario, inp.n_dof
+    if ctrl.name == "ctc":  # the reference controller has the exact rigid-body model (sim.inputs)
+        scales = (1.0, 1.0, 1.0)
+    else:
+        u = sc.uncertainty
+        scales = (float(u.inertia_scale), float(u.coriolis_scale), float(u.gravity_scale))
+    layouts = {
+        "ntsmc": "H, kappa1, kappa2 (n each), zeta1 / zeta2",
+        "nftsmc": "K, T, kappa1, kappa2 (n each), h1, h2, the p-form factor",
+        "gntsmc": "rho1, rho2, z1, kappa3_bar, L (n each), t_bar, Xi, K, g_form, pi_form, "
+                  "initial_accel",
+        "ctc": "Kp, Kd (n each)",
+    }  # fmt: skip
+    p = inp.packed
+    ctx = {
+        "law": ctrl.name,
+        "packed": [c_literal(v) for v in p],
+        "packed_layout": layouts[ctrl.name],
+        "scales": [c_literal(v) for v in scales],
+        "rp": [(f"RP_{name.upper()}", c_literal(v))
+               for name, v in zip(PARAM_NAMES, inp.scenario.robot_model().rp, strict=True)],
+        "state_fields": [("k", "the number of samples taken")],
+        "state_what": "the sample count",
+        "uses": () if ctrl.name == "ctc" else ("sgn", "pw"),
+    }  # fmt: skip
+    if ctrl.name == "gntsmc":
+        from ..controllers import gntsmc as G
+
+        o = 5 * n
+        ctx.update(
+            g_corrected=bool(p[o + G.S_G_CORRECTED] > 0.5),
+            z1_factor=bool(p[o + G.S_Z1_FACTOR] > 0.5),
+            qdd0_zero=bool(p[o + G.S_QDD0_ZERO] > 0.5),
+            state_fields=[("integral", "the super-twisting integral of eq. (69)"),
+                          ("g1", "g(0) of eq. (66), set at the first sample"),
+                          ("g2", "g'(0) of eq. (66), set at the first sample"),
+                          ("k", "the number of samples taken")],  # fmt: skip
+            state_what="the super-twisting integral, g(0), g'(0) of eq. (66), the sample count",
+        )
+    return ctx
+
+
 _LAWS = {"proposed": ("proposed.c.j2", _proposed_context)}
+_LAWS.update({name: ("proposed.c.j2", _adaptive_context)
+              for name in ("adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")})
+_LAWS.update({name: ("model_based.c.j2", _model_based_context)
+              for name in ("ntsmc", "nftsmc", "gntsmc", "ctc")})  # fmt: skip
 
 
 def render(inp: ExportInputs, prefix: str = "tdsmc_ctrl") -> dict[str, str]:
@@ -139,7 +256,9 @@ def export_c(scenario="paper", controller=None, *, out, robot=None, params=None,
     ``scenario`` (a name, a TOML path or a :class:`tdsmc.Scenario`) or ``robot`` (a bundled name
     or a URDF/MJCF path: its default task), ``controller`` (a name with the robot's default gains,
     or a parameter object) or ``params`` (a parameter TOML file): as :func:`tdsmc.simulate` and
-    ``tdsmc simulate`` take them. Exportable: the proposed law, for any arm. ``plant=True``
+    ``tdsmc simulate`` take them. Exportable: the proposed and the adaptive laws (adaptive_tde,
+    adaptive_s, adaptive_gain, ppc) for any arm; the model-based ntsmc, nftsmc, gntsmc, ctc for
+    the FARA AT2's closed form (another arm: a :class:`tdsmc.ScenarioError`). ``plant=True``
     (FARA AT2 closed form only) also writes the C plant and reference (``<plant_prefix>.h/.c``).
 
     ``out`` is a folder (created if missing); only the named files in it are written, each

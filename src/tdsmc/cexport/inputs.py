@@ -15,11 +15,13 @@ from pathlib import Path
 import numpy as np
 
 #: controllers the exporter can write, and the robots each one can run on
-MODEL_FREE = ("proposed",)
+MODEL_FREE = ("proposed", "adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")
 #: doubles per joint of each law's C state after tdsmc's state layout (a cache of the last
 #: sample's work; docs/deployment.md)
-CACHE_PER_JOINT = {"proposed": 2}
-MODEL_BASED: tuple[str, ...] = ()  # the baselines need the nominal model in C: not exported yet
+CACHE_PER_JOINT = {name: 2 for name in MODEL_FREE}
+#: the model-based laws: their nominal model J0, V0, G0 is exported for the FARA AT2's closed
+#: form only (the compiled dynamics of other arms are not)
+MODEL_BASED: tuple[str, ...] = ("ntsmc", "nftsmc", "gntsmc", "ctc")
 
 
 @dataclass(frozen=True)
@@ -132,9 +134,8 @@ def export_inputs(scenario="paper", controller=None, *, robot=None, params=None)
         ctrl = collect(resolve, "proposed" if controller is None else controller)
     if ctrl is not None and ctrl.name not in MODEL_FREE + MODEL_BASED:
         problems.append(
-            f"controller: got {ctrl.name!r}; the C export covers "
-            f"{', '.join(MODEL_FREE + MODEL_BASED)} (the model-based baselines need the "
-            "nominal model in C, which is not exported yet)"
+            f"controller: got {ctrl.name!r}; the C export covers {', '.join(MODEL_FREE)} (any "
+            f"arm) and {', '.join(MODEL_BASED)} (the FARA AT2's closed form)"
         )
         ctrl = None
     if sc is not None and ctrl is not None:
@@ -153,6 +154,13 @@ def export_inputs(scenario="paper", controller=None, *, robot=None, params=None)
         raise ScenarioError([f"{src}{p}" for p in problems])
     closed_form = (sc.robot.model == "fara_at2" and not sc.robot.locked_joints
                    and bool(sc.uncertainty.plant_is_nominal))  # fmt: skip
+    if ctrl.name in MODEL_BASED and not closed_form:
+        what = ("a modified FARA AT2 (locked joints or a perturbed plant)"
+                if sc.robot.model == "fara_at2" else f"robot {sc.robot.model!r}")  # fmt: skip
+        raise ScenarioError([
+            f"controller: {ctrl.name!r} is model-based and its nominal model J0, V0, G0 is "
+            f"exported for the FARA AT2's closed form only; the scenario has {what}; expected "
+            f"the FARA AT2 as described, or a model-free law ({', '.join(MODEL_FREE)})"])
     toml = sc.to_toml()
     plant, why = _plant_inputs(sc, closed_form)
     return ExportInputs(

@@ -11,9 +11,10 @@ form), then a sleep to the next absolute deadline ``t0 + (k + 1) / rate``:
 
 Measured per period: the step's own time (around the controller call only), the wake-up
 latency (wake time minus deadline) and whether the period's work ended after the next deadline
-(a deadline miss; the loop then skips to the first deadline still ahead). Nothing here changes
-the process's scheduling class or CPU affinity: these are the numbers of an ordinary process on
-the machine as it is (see docs/deployment.md for what a real-time setup changes).
+(a deadline miss; the loop then skips to the first deadline still ahead). The native loop locks
+its memory (``mlockall``) and asks for ``SCHED_FIFO`` priority 80 where the system permits
+(``rt_setup``; it reports which took effect); the Python loops run as an ordinary process.
+Nothing pins CPUs (see docs/deployment.md for what a real-time setup changes).
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ def _python_loop(step_call, plant, n_periods: int, rate: float, K: float):
 
 def rt_bench(scenario="paper", controller=None, *, robot=None, params=None,
              seconds: float = 10.0, rate: float = 1000.0, modes=MODES,
-             workdir=None) -> dict:  # fmt: skip
+             workdir=None, rt_setup: bool = True) -> dict:  # fmt: skip
     """Run the three loops (or ``modes``) for ``seconds`` each at ``rate`` Hz; returns the
     summary (``results[mode]``: step and wake-up percentiles in us, misses) and the raw
     per-period samples (``samples[mode]``: step_ns, wake_ns)."""
@@ -149,13 +150,16 @@ def rt_bench(scenario="paper", controller=None, *, robot=None, params=None,
                             flags=["-I", str(d)])  # fmt: skip
             raw = d / "samples.txt"
             proc = subprocess.run([str(exe), "--rt", repr(float(seconds)), "--rate",
-                                   repr(float(rate)), "--samples", str(raw)],
+                                   repr(float(rate)), "--samples", str(raw),
+                                   *(() if rt_setup else ("--no-rt-setup",))],
                                   capture_output=True, text=True, timeout=seconds * 3 + 60)  # fmt: skip
             if proc.returncode != 0:
                 raise RuntimeError(f"the native loop failed: {proc.stderr.strip()}")
             arr = np.loadtxt(raw, ndmin=2)
             misses = int(next(ln.split(":")[1] for ln in proc.stdout.splitlines()
                               if ln.startswith("deadline misses")))  # fmt: skip
+            setup = next((ln.split(":", 1)[1].strip() for ln in proc.stdout.splitlines()
+                          if ln.startswith("real-time setup:")), "not reported")  # fmt: skip
             results["native"] = (arr[:, 0], arr[:, 1], misses)
     summary = {}
     raw_samples = {}
@@ -165,6 +169,8 @@ def rt_bench(scenario="paper", controller=None, *, robot=None, params=None,
         s, w, m = results[mode]
         summary[mode] = {"periods": int(len(s)), "step_us": _stats(s), "wake_latency_us": _stats(w),
                          "deadline_misses": int(m)}  # fmt: skip
+        if mode == "native":
+            summary[mode]["rt_setup"] = setup
         raw_samples[mode] = (np.asarray(s), np.asarray(w))
     return {
         "rate_hz": float(rate),

@@ -47,7 +47,9 @@ def export(
 def export_c(
     controller: str = typer.Option(
         None, "--controller", "-c", metavar="NAME",
-        help="proposed (default; the C export covers the proposed law).", show_default=False,
+        help="proposed (default), adaptive_tde, adaptive_s, adaptive_gain, ppc (any arm); "
+        "ntsmc, nftsmc, gntsmc, ctc (model-based: the FARA AT2's closed form only).",
+        show_default=False,
     ),
     scenario: str = typer.Option(
         "paper", "--scenario", "-s", metavar="NAME|FILE",
@@ -80,7 +82,10 @@ def export_c(
 ) -> None:
     """Write the scenario's controller (robot, gains, J_bar, torque limits, sample time) as C99:
     OUT/PREFIX.h and OUT/PREFIX.c, libm only, no heap, no global state, no I/O, every
-    parameter baked in. See docs/deployment.md."""
+    parameter baked in; its step equals tdsmc's compiled step to the bit (with glibc's libm).
+    The model-free laws (proposed and the adaptive ones) for any arm; the model-based
+    baselines (ntsmc, nftsmc, gntsmc, ctc) for the FARA AT2's closed form, whose nominal model
+    the C evaluates (another arm: an error, exit 2). See docs/deployment.md."""
     from ..cexport import export_c as _export_c
 
     for name, value in (("--controller", controller), ("--params", params), ("--robot", robot)):
@@ -120,6 +125,11 @@ def rt_bench(
     ),
     out: str = _out_option(..., "Output folder: rt_bench.json, rt_bench.md, rt_bench.png, "
                            "samples.npz, manifest.json."),  # fmt: skip
+    rt_setup: bool = typer.Option(
+        True, "--rt-setup/--no-rt-setup",
+        help="The native loop locks its memory (mlockall) and asks for SCHED_FIFO where "
+        "permitted; the report says which took effect.",
+    ),
 ) -> None:
     """Run the controller step at a fixed rate against the simulated FARA AT2 on the wall clock,
     three ways (tdsmc's make_step from Python, the exported C step through ctypes, the native
@@ -158,7 +168,8 @@ def rt_bench(
     typer.echo(f"rt-bench: {', '.join(chosen)}, {seconds:g} s each at {rate:g} Hz ...", err=True)
     try:
         rep = _rt_bench(scenario, controller, params=params if isinstance(params, str) else None,
-                        seconds=float(seconds), rate=float(rate), modes=tuple(chosen))  # fmt: skip
+                        seconds=float(seconds), rate=float(rate), modes=tuple(chosen),
+                        rt_setup=bool(rt_setup))  # fmt: skip
     except CompileError as e:
         typer.secho(f"error: {e}", fg=typer.colors.RED, err=True)
         raise typer.Exit(code=EXIT_RUN_FAILED) from None
@@ -170,6 +181,8 @@ def rt_bench(
     head = (f"{rep['controller']}, {rep['n_dof']} joints, {rep['rate_hz']:g} Hz, "
             f"{rep['seconds']:g} s per loop, times in us; {m['cpu']}, {m['logical_cpus']} "
             f"logical CPUs, load average {m['load_average_1_5_15']}")  # fmt: skip
+    if "native" in rep["results"]:
+        head += f"; native loop: {rep['results']['native']['rt_setup']}"
     with RunDir(out, command="rt-bench") as rd:
         summary = {k: v for k, v in rep.items() if k != "samples"}
         atomic_write_json(rd.path / "rt_bench.json", summary)

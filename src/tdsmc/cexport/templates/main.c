@@ -13,6 +13,10 @@
  *                            controller step's time percentiles, the wake-up latency and the
  *                            deadline misses; FILE receives one line per sample:
  *                            "step_ns wake_latency_ns busy_ns"
+ *                            Before the loop it locks the process's memory (mlockall) and asks
+ *                            for SCHED_FIFO priority 80 where the system permits (root, or
+ *                            an rtprio limit); it prints which took effect ("real-time setup:")
+ *                            and runs as it is otherwise. --no-rt-setup skips both.
  *
  * Exit status: 0 ok, 1 the run failed (a step error, a diverged plant, a clock error), 2 usage.
  */
@@ -21,7 +25,10 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <errno.h>
+#include <sched.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <time.h>
 
 #include "tdsmc_ctrl.h"
@@ -140,8 +147,32 @@ static void add_ns(struct timespec *t, long ns)
     }
 }
 
+/* mlockall and SCHED_FIFO where permitted; prints what took effect */
+static void rt_setup(int wanted)
+{
+    char lock[96], fifo[96];
+    struct sched_param sp;
+    if (!wanted) {
+        printf("real-time setup: skipped (--no-rt-setup)\n");
+        return;
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+        strcpy(lock, "mlockall on");
+    } else {
+        sprintf(lock, "mlockall off (%.60s)", strerror(errno));
+    }
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = 80;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {
+        strcpy(fifo, "SCHED_FIFO 80 on");
+    } else {
+        sprintf(fifo, "SCHED_FIFO off (%.60s)", strerror(errno));
+    }
+    printf("real-time setup: %s, %s\n", lock, fifo);
+}
+
 /* the real-time loop: clock_nanosleep to absolute deadlines, one sample per period */
-static int run_realtime(double seconds, double rate, const char *samples_path)
+static int run_realtime(double seconds, double rate, const char *samples_path, int setup)
 {
     long n = (long)floor(seconds * rate + 0.5), k, misses = 0;
     long period_ns = (long)floor(1e9 / rate + 0.5);
@@ -167,6 +198,11 @@ static int run_realtime(double seconds, double rate, const char *samples_path)
         free(step_ns); free(wake_ns); free(busy_ns); free(sorted);
         return 1;
     }
+    memset(step_ns, 0, (size_t)n * sizeof *step_ns); /* touch every page before the loop */
+    memset(wake_ns, 0, (size_t)n * sizeof *wake_ns);
+    memset(busy_ns, 0, (size_t)n * sizeof *busy_ns);
+    memset(sorted, 0, (size_t)n * sizeof *sorted);
+    rt_setup(setup);
     loop_init(&s);
     clock_gettime(CLOCK_MONOTONIC, &deadline);
     add_ns(&deadline, period_ns);
@@ -229,7 +265,8 @@ static int run_realtime(double seconds, double rate, const char *samples_path)
 
 static int usage(const char *argv0)
 {
-    fprintf(stderr, "usage: %s [--rt SECONDS [--rate HZ] [--samples FILE]]\n", argv0);
+    fprintf(stderr, "usage: %s [--rt SECONDS [--rate HZ] [--samples FILE] [--no-rt-setup]]\n",
+            argv0);
     return 2;
 }
 
@@ -237,7 +274,7 @@ int main(int argc, char **argv)
 {
     double seconds = -1.0, rate = 1.0 / TDSMC_CTRL_SAMPLE_TIME_S;
     const char *samples = NULL;
-    int i;
+    int i, setup = 1;
     for (i = 1; i < argc; i++) {
         char *end = NULL;
         if (strcmp(argv[i], "--rt") == 0 && i + 1 < argc) {
@@ -248,10 +285,12 @@ int main(int argc, char **argv)
             if (*end != '\0' || !(rate >= 1.0 && rate <= 100000.0)) return usage(argv[0]);
         } else if (strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
             samples = argv[++i];
+        } else if (strcmp(argv[i], "--no-rt-setup") == 0) {
+            setup = 0;
         } else {
             return usage(argv[0]);
         }
     }
-    if (seconds > 0.0) return run_realtime(seconds, rate, samples);
+    if (seconds > 0.0) return run_realtime(seconds, rate, samples, setup);
     return run_simulation();
 }
