@@ -167,6 +167,7 @@ def _adaptive_context(inp: ExportInputs) -> dict:
             ("kappa", "the reaching-law gain factor"),
             ("yf", "the low-passed torque difference of the J_bar law"),
             ("xf", "the low-passed acceleration difference of the J_bar law"),
+            ("funnel_out", "1 once the joint's error has left its funnel (ppc), else 0"),
         ],
         state_what="TDE's delayed positions and torques, the auxiliary state gamma, the "
         "adapted J_bar and gain factor and the adaptation's memory",
