@@ -73,6 +73,12 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/controllers/gntsmc.py": _CTRL_TESTS,
     "src/tdsmc/controllers/proposed.py": _CTRL_TESTS,
     "src/tdsmc/controllers/__init__.py": _CTRL_TESTS,
+    # issue 19, item 9: the studies, tuning and io modules (pinned tests: tests/test_pinned_*.py)
+    "src/tdsmc/studies/spec.py": ["tests/test_pinned_studies.py"],
+    "src/tdsmc/studies/plan.py": ["tests/test_pinned_studies.py"],
+    "src/tdsmc/studies/store.py": ["tests/test_pinned_studies.py"],
+    "src/tdsmc/studies/runner.py": ["tests/test_pinned_studies.py"],
+    "src/tdsmc/studies/export.py": ["tests/test_pinned_studies.py"],
 }
 
 _CMP = {

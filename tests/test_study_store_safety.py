@@ -135,7 +135,7 @@ def test_a_bad_store_is_a_clean_error_and_left_alone(tmp_path, good_store, kind,
     assert "give another --out" in out, out  # how to start over without deleting anything else
     assert _sha(db) == before, "the file was changed"
     assert not (tmp_path / "x.csv").exists() and not (tmp_path / "rep").exists()
-    assert sorted(p.name for p in d.iterdir()) in (["study.db"], ["study.db", LOCK_NAME])
+    assert sorted(p.name for p in d.iterdir()) == ["study.db"]  # no lock file left either
 
 
 def test_restart_deletes_a_damaged_tdsmc_store_only(tmp_path):

@@ -8,6 +8,8 @@ transaction per result). Workers, local or remote, return plain rows.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -17,7 +19,16 @@ from pathlib import Path
 
 from .plan import Plan, make_plan
 from .spec import Study, StudyError, load_study
-from .store import DB_NAME, Store, StoreWriteError, StudyLock, remove_store, result_row
+from .store import (
+    DB_NAME,
+    Store,
+    StoreWriteError,
+    StudyLock,
+    new_dirs,
+    remove_new_dirs,
+    remove_store,
+    result_row,
+)
 
 __all__ = [
     "StudyClusterError",
@@ -187,7 +198,10 @@ def run_study(study: Study | str | Path, out, *, workers: int | None = None,
 
     Holds the folder's :class:`~tdsmc.studies.store.StudyLock` throughout: a second process on
     the same ``out`` raises :class:`~tdsmc.studies.store.StudyLocked` (a :class:`StudyError`)
-    at once. A full disk raises :class:`StudyDiskFull` (every committed row kept)."""
+    at once. A full disk raises :class:`StudyDiskFull` (every committed row kept). A study
+    refused after the folder was locked (a damaged or foreign store, another study, a
+    condition failing the pre-flight) leaves the folder as it was: no new file, no new
+    folder."""
 
     t0 = time.perf_counter()
     from ..io import study_dir_problems
@@ -200,16 +214,35 @@ def run_study(study: Study | str | Path, out, *, workers: int | None = None,
             raise StudyError([*exc.problems, *problems], source=exc.source) from None
     if problems:
         raise StudyError(problems)
+    made = new_dirs(out)
     Path(out).mkdir(parents=True, exist_ok=True)
-    with StudyLock(out):
-        try:
-            study, plan, store = open_study(study, out, restart=restart)
-        except StoreWriteError as exc:  # a full disk while storing the plan: nothing stored
-            raise StudyDiskFull(exc, 0, 0, Path(out) / DB_NAME) from None
-        try:
-            return _run_opened(study, plan, store, t0, workers, scheduler, progress, on_result)
-        finally:
-            store.close()
+    lock = StudyLock(out)
+    try:
+        lock.acquire()
+    except BaseException:
+        remove_new_dirs(made)
+        raise
+    db = Path(out) / DB_NAME
+    db_existed = os.path.lexists(db)
+    try:
+        study, plan, store = open_study(study, out, restart=restart)
+    except BaseException as exc:
+        # refused (bad input, a damaged or foreign store, another study), or failed before a
+        # row was stored: leave the folder as it was (nothing new in it, no new folder)
+        if not db_existed:  # created here, its plan not committed: it holds nothing
+            for suffix in ("", "-wal", "-shm"):
+                with contextlib.suppress(OSError):
+                    os.unlink(f"{db}{suffix}")
+        lock.release(discard=True)
+        remove_new_dirs(made)
+        if isinstance(exc, StoreWriteError):  # a full disk while storing the plan
+            raise StudyDiskFull(exc, 0, 0, db) from None
+        raise
+    try:
+        return _run_opened(study, plan, store, t0, workers, scheduler, progress, on_result)
+    finally:
+        store.close()
+        lock.release()
 
 
 def _run_opened(study, plan, store, t0, workers, scheduler, progress, on_result) -> StudySummary:

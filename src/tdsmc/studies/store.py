@@ -26,7 +26,8 @@ the disk is full or failing, the run failed). The store carries SQLite's ``appli
 :class:`StudyLock`: the process running a study holds an advisory lock (``flock``) on
 ``DIR/study.db.lock``, which names its pid; a second process refuses at once (:class:`StudyLocked`).
 The kernel releases the lock when its holder dies, so a lock left by a killed process is
-simply taken over.
+simply taken over. A run refused before it stores anything removes the lock file it created
+(and the folders it created): a refused run leaves the folder as it was.
 """
 
 from __future__ import annotations
@@ -64,15 +65,17 @@ class StoreWriteError(OSError):
 
 
 class StudyLocked(StudyError):
-    """Another process is running a study into the same folder (its pid is in the message)."""
+    """Another process is running a study (or a tuning) into the same folder (its pid is in
+    the message)."""
 
-    def __init__(self, directory, pid: int | None) -> None:
+    def __init__(self, directory, pid: int | None, command: str = "tdsmc study run",
+                 lock_name: str = LOCK_NAME, what: str = "study") -> None:  # fmt: skip
         self.pid = pid
         who = f"pid {pid}" if pid is not None else "a process whose pid could not be read"
         super().__init__([
-            f"--out: {str(directory)!r} is in use by another 'tdsmc study run' ({who}, lock "
-            f"{str(Path(directory) / LOCK_NAME)!r}); expected one run of a study at a time: wait "
-            "for it to finish, or stop it"
+            f"--out: {str(directory)!r} is in use by another '{command}' ({who}, lock "
+            f"{str(Path(directory) / lock_name)!r}); expected one run of a {what} at a "
+            "time: wait for it to finish, or stop it"
             + (f" (kill {pid})" if pid is not None else "")
             + " and rerun the same command to resume"
         ])  # fmt: skip
@@ -452,15 +455,24 @@ def remove_store(directory) -> None:
 
 
 class StudyLock:
-    """An advisory lock (``flock``) on ``DIR/study.db.lock`` held while a study runs; the file
-    holds the holder's pid. ``acquire`` raises :class:`StudyLocked` at once if another process
-    holds it. The lock dies with its process (kill -9 included): a file left behind by a killed
-    process is taken over. The file is never deleted (deleting a lock file races with a
-    process that has just opened it)."""
+    """An advisory lock (``flock``) on ``DIR/study.db.lock`` (or ``DIR/name``) held while a
+    study (or a tuning: ``tdsmc tune``) runs; the file holds the holder's pid. ``acquire``
+    raises :class:`StudyLocked` at once if another process holds it. The lock dies with its
+    process (kill -9 included): a file left behind by a killed process is taken over.
 
-    def __init__(self, directory) -> None:
-        self.path = Path(directory) / LOCK_NAME
+    ``release(discard=True)`` (a run refused before it stored anything) deletes the file if
+    this lock created it, so that a refused run leaves its folder as it was. Deleting a lock
+    file races with a process that has just opened it; ``acquire`` therefore checks, once it
+    holds the lock, that the file it locked is still the one at the path, and starts again
+    if not."""
+
+    def __init__(self, directory, name: str = LOCK_NAME, command: str = "tdsmc study run",
+                 what: str = "study") -> None:  # fmt: skip
+        self.path = Path(directory) / name
+        self.command, self.what = command, what
         self.fd: int | None = None
+        #: whether this lock created the file (``release(discard=True)`` deletes it then)
+        self.created = False
 
     def acquire(self) -> StudyLock:
         try:
@@ -468,25 +480,41 @@ class StudyLock:
         except ImportError:  # pragma: no cover - not POSIX (Windows): no lock is taken
             return self
 
-        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
-        fd = os.open(self.path, flags, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = _read_pid(fd)
-            os.close(fd)
-            raise StudyLocked(self.path.parent, pid) from None
-        except BaseException:
-            os.close(fd)
-            raise
-        self.fd = fd
-        with contextlib.suppress(OSError):  # a full disk: the lock holds, the pid is not shown
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        return self
+        flags = os.O_RDWR | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        for _ in range(1000):  # retries of a race: 1000 or 1001, the same  # pragma: no mutate
+            try:
+                fd, created = os.open(self.path, flags | os.O_CREAT | os.O_EXCL, 0o644), True
+            except FileExistsError:
+                try:
+                    fd, created = os.open(self.path, flags), False
+                except FileNotFoundError:  # deleted since: create it
+                    continue
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                pid = _read_pid(fd)
+                os.close(fd)
+                raise StudyLocked(self.path.parent, pid, self.command, self.path.name,
+                                  self.what) from None
+            except BaseException:
+                os.close(fd)
+                raise
+            if not _same_file(fd, self.path):  # deleted by a refused run while we opened it
+                os.close(fd)
+                continue
+            self.fd, self.created = fd, created
+            with contextlib.suppress(OSError):  # a full disk: the lock holds, the pid is not shown
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            return self
+        raise StudyLocked(self.path.parent, None, self.command, self.path.name, self.what)
 
-    def release(self) -> None:
+    def release(self, discard: bool = False) -> None:
+        """Release the lock; with ``discard``, also delete the file if this lock created it."""
         if self.fd is not None:
+            if discard and self.created and _same_file(self.fd, self.path):
+                with contextlib.suppress(OSError):
+                    os.unlink(self.path)  # while still held: see the class docstring
             with contextlib.suppress(OSError):
                 os.ftruncate(self.fd, 0)
             os.close(self.fd)  # releases the flock
@@ -497,6 +525,36 @@ class StudyLock:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    """Whether the open file ``fd`` is the file at ``path`` (not deleted or replaced)."""
+    try:
+        a, b = os.fstat(fd), os.stat(path, follow_symlinks=False)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def new_dirs(path) -> list[Path]:
+    """The folders of ``path`` that do not exist yet, deepest first (what ``mkdir -p`` would
+    create), so that a refused run can remove what it made (:func:`remove_new_dirs`)."""
+    out = []
+    p = Path(os.path.abspath(os.fspath(path)))
+    while not os.path.lexists(p) and p.parent != p:
+        out.append(p)
+        p = p.parent
+    return out
+
+
+def remove_new_dirs(dirs: list[Path]) -> None:
+    """Remove the folders :func:`new_dirs` listed, deepest first, as long as they are empty
+    (a folder that holds anything, another process's files included, is kept)."""
+    for d in dirs:
+        try:
+            os.rmdir(d)
+        except OSError:
+            return
 
 
 def _read_pid(fd: int) -> int | None:

@@ -20,6 +20,7 @@ from ..scenario.errors import _did_you_mean, _show
 from .objective import (
     DB_NAME,
     STUDY_NAME,
+    TUNE_LOCK,
     Objective,
     TuneError,
     TuneSection,
@@ -158,14 +159,46 @@ def tune(controller: str, *, scenario=None, study=None, trials: int | None = Non
     Optuna trials into folder ``out`` (one sub-folder per controller for ``"all"``); resumable.
     Writes ``best.toml``, ``trials.csv``, ``tune.json`` and ``optuna.db``. With ``"all"`` and a
     study whose ``[tune]`` table names held-out conditions, also runs :func:`compare` and
-    writes ``comparison.json`` and ``comparison.csv``."""
+    writes ``comparison.json`` and ``comparison.csv``.
+
+    Holds an advisory lock on ``out`` and each controller's folder while it runs
+    (``tune.lock``): a second tuning into the same folder raises
+    :class:`~tdsmc.studies.store.StudyLocked` at once, naming the first one's pid."""
     jobs, st, sec = plan(controller, scenario=scenario, study=study, trials=trials, out=out,
                          seed=seed, workers=workers, objective=objective,
                          restart=restart)  # fmt: skip
-    summaries = [run_job(j, restart=restart, progress=progress) for j in jobs]
-    if controller == "all" and st is not None and sec is not None and sec.holdout_seed is not None:
-        compare(st, sec, jobs, summaries, out, workers=workers, progress=progress)
+    locks = _lock_folders([Path(out), *(j.out for j in jobs)])
+    try:
+        summaries = [run_job(j, restart=restart, progress=progress) for j in jobs]
+        if (controller == "all" and st is not None and sec is not None
+                and sec.holdout_seed is not None):  # fmt: skip
+            compare(st, sec, jobs, summaries, out, workers=workers, progress=progress)
+    finally:
+        for lk in reversed(locks):
+            lk.release()
     return summaries
+
+
+def _lock_folders(dirs: list[Path]) -> list:
+    """Create ``dirs`` and take the advisory lock of each (``DIR/tune.lock``, as ``tdsmc study
+    run`` locks its folder): a second tuning into one of them refuses at once, naming the
+    first one's pid; a lock left by a killed process is taken over. Refused: every lock
+    taken is released, and the lock files and folders created here are removed again."""
+    from ..studies.store import StudyLock, new_dirs, remove_new_dirs
+
+    made: list[Path] = []
+    locks: list = []
+    try:
+        for d in dict.fromkeys(dirs):
+            made = new_dirs(d) + made
+            d.mkdir(parents=True, exist_ok=True)
+            locks.append(StudyLock(d, TUNE_LOCK, "tdsmc tune", "tuning").acquire())
+    except BaseException:
+        for lk in reversed(locks):
+            lk.release(discard=True)
+        remove_new_dirs(made)
+        raise
+    return locks
 
 
 # ------------------------------------------------------------------------- the fair comparison

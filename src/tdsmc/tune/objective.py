@@ -23,6 +23,9 @@ DEFAULT_CHATTERING_WEIGHT_RAD = 1e-5
 N_STARTUP_TRIALS = 10
 STUDY_NAME = "tdsmc-tune"
 DB_NAME = "optuna.db"
+#: the advisory lock a running tuning holds on its folder (:class:`tdsmc.studies.store.StudyLock`;
+#: a file a tuning folder may hold, never deleted by ``--restart``)
+TUNE_LOCK = "tune.lock"
 #: files a tuning folder may hold (and, for ``--controller all``, one such folder per controller)
 TUNE_FILES = frozenset({DB_NAME, f"{DB_NAME}-journal", f"{DB_NAME}-wal", f"{DB_NAME}-shm",
                         "best.toml", "trials.csv", "tune.json", "comparison.json",

@@ -22,6 +22,7 @@ from .objective import (
     N_STARTUP_TRIALS,
     STUDY_NAME,
     TUNE_FILES,
+    TUNE_LOCK,
     Objective,
     TuneCondition,
     TuneError,
@@ -37,8 +38,8 @@ def _foreign(d: Path, depth: int = 1) -> list[str]:
     for p in sorted(d.iterdir()):
         if p.is_dir() and depth > 0 and p.name in REGISTRY:
             out += [f"{p.name}/{f}" for f in _foreign(p, depth - 1)]
-        elif p.is_file() and (p.name in TUNE_FILES or (p.name.startswith(".")
-                                                       and p.name.endswith(".tmp"))):  # fmt: skip
+        elif p.is_file() and (p.name in TUNE_FILES or p.name == TUNE_LOCK
+                              or (p.name.startswith(".") and p.name.endswith(".tmp"))):  # fmt: skip
             continue
         else:
             out.append(p.name + ("/" if p.is_dir() else ""))
