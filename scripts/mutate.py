@@ -76,9 +76,12 @@ TARGETS: dict[str, list[str]] = {
     # issue 19, item 9: the studies, tuning and io modules (pinned tests: tests/test_pinned_*.py)
     "src/tdsmc/studies/spec.py": ["tests/test_pinned_studies.py"],
     "src/tdsmc/studies/plan.py": ["tests/test_pinned_studies.py"],
-    "src/tdsmc/studies/store.py": ["tests/test_pinned_studies.py"],
-    "src/tdsmc/studies/runner.py": ["tests/test_pinned_studies.py"],
-    "src/tdsmc/studies/export.py": ["tests/test_pinned_studies.py"],
+    "src/tdsmc/studies/store.py": ["tests/test_pinned_study_store.py"],
+    "src/tdsmc/studies/runner.py": ["tests/test_pinned_study_store.py"],
+    "src/tdsmc/studies/export.py": ["tests/test_pinned_study_store.py"],
+    "src/tdsmc/tune/objective.py": ["tests/test_pinned_tune.py"],
+    "src/tdsmc/tune/runner.py": ["tests/test_pinned_tune.py", "tests/test_pinned_tune_runs.py"],
+    "src/tdsmc/tune/command.py": ["tests/test_pinned_tune.py", "tests/test_pinned_tune_runs.py"],
 }
 
 _CMP = {

@@ -31,7 +31,6 @@ Every problem is reported at once, one line each, as ``<field>: got <value>; exp
 from __future__ import annotations
 
 import hashlib
-import math
 import re
 import tomllib
 from pathlib import Path
@@ -225,10 +224,6 @@ class Study:
     @property
     def samples(self) -> int:
         return self.spec.study.samples
-
-
-def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _factor_problems(i: int, f: Factor, mode: str) -> tuple[list[str], list[Any]]:

@@ -1,0 +1,364 @@
+"""Pinned behaviour of the study store, runner and export (issue 19, item 9), and the rule that a
+refused study leaves its folder as it was (issue 19: no new lock file, store or folder).
+
+The store's columns and cells against hand-written lists, SQLite failures against their result
+codes, the lock (created, discarded, taken over, not shared through a deleted file), the
+export against the stored rows. Tiny studies (0.2 s runs): fast in pure Python too.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import os
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from tdsmc.studies import StudyError, load_study, make_plan, parse_study, run_study
+from tdsmc.studies.export import compare_metrics, export_csv, rerun_scenario
+from tdsmc.studies.store import (
+    APPLICATION_ID,
+    LOCK_NAME,
+    PER_JOINT,
+    Store,
+    StoreDamaged,
+    StudyLock,
+    StudyLocked,
+    _cell,
+    _header_is_tdsmc,
+    _primary,
+    metric_columns,
+    new_dirs,
+    remove_new_dirs,
+    remove_store,
+    translate,
+)
+
+TINY = """\
+[study]
+controllers = {controllers}
+samples = {samples}
+seed = {seed}
+
+[overrides]
+"time.duration_s" = 0.2
+"metrics.rmse_window_s" = [0.0, 0.2]
+"time.substeps" = 2
+{extra}"""
+
+FACTORS4 = """
+[[factor]]
+path = "disturbance.terms.0.amplitude"
+distribution = "loguniform"
+low = 0.1
+high = 5.0
+
+[[factor]]
+path = "uncertainty.inertia_scale"
+distribution = "uniform"
+low = 0.7
+high = 1.0
+
+[[factor]]
+path = "uncertainty.gravity_scale"
+distribution = "normal"
+mean = 1.0
+std = 0.05
+
+[[factor]]
+path = "uncertainty.coriolis_scale"
+distribution = "choice"
+values = [0.8, 0.9, 1.0]
+"""
+
+
+def tiny(samples=2, seed=1, extra="", controllers=("proposed", "ntsmc")) -> str:
+    return TINY.format(samples=samples, seed=seed, extra=extra,
+                       controllers="[" + ", ".join(f'"{c}"' for c in controllers) + "]")  # fmt: skip
+
+
+def factor(path, **kw) -> str:
+    lines = [f'\n[[factor]]\npath = "{path}"']
+    for k, v in kw.items():
+        lines.append(f"{k} = " + (f'"{v}"' if isinstance(v, str) else repr(v)))
+    return "\n".join(lines) + "\n"
+
+
+#: a factor every condition of which fails the pre-flight (the sample time does not divide 0.2 s)
+BAD_DT = factor("time.sample_time_s", distribution="uniform", low=5e-4, high=1e-3)
+
+
+def problems_of(text: str) -> list[str]:
+    with pytest.raises(StudyError) as ei:
+        parse_study(text)
+    return ei.value.problems
+
+
+def tree(d: Path) -> dict[str, str]:
+    """Every path under ``d`` with its content's hash ('dir' for folders)."""
+    out = {}
+    for root, dirs, files in os.walk(d):
+        for x in dirs:
+            out[os.path.relpath(os.path.join(root, x), d)] = "dir"
+        for x in files:
+            p = os.path.join(root, x)
+            out[os.path.relpath(p, d)] = hashlib.sha256(Path(p).read_bytes()).hexdigest()
+    return out
+
+
+# --------------------------------------------------------------------------------- the store
+
+
+def test_metric_columns_order():
+    assert metric_columns(2) == [f"{m}_{j}" for m in PER_JOINT for j in (1, 2)] + ["wall_time_s"]
+    assert metric_columns(1)[:2] == ["rmse_1", "max_abs_error_1"]
+
+
+def test_cells_and_header_check(tmp_path):
+    assert _cell(None) is None and _cell(1.5) == 1.5 and _cell("a") == "a" and _cell(True) is True
+    assert _cell([1.0, 2.0]) == "[1.0, 2.0]" and _cell({"a": 1}) == '{"a": 1}'
+    db = tmp_path / "x.db"
+    con = sqlite3.connect(db)
+    con.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+    con.execute("CREATE TABLE t (x)")
+    con.commit()
+    con.close()
+    assert _header_is_tdsmc(db)
+    data = db.read_bytes()
+    (tmp_path / "short").write_bytes(data[:99])
+    assert not _header_is_tdsmc(tmp_path / "short")
+    (tmp_path / "h100").write_bytes(data[:100])
+    assert _header_is_tdsmc(tmp_path / "h100")
+    (tmp_path / "other").write_bytes(data[:68] + (APPLICATION_ID + 1).to_bytes(4, "big")
+                                     + data[72:100])  # fmt: skip
+    assert not _header_is_tdsmc(tmp_path / "other")
+    assert not _header_is_tdsmc(tmp_path / "none")
+
+
+def test_translate_maps_sqlite_codes(tmp_path):
+    def err(code):
+        e = sqlite3.OperationalError("x")
+        e.sqlite_errorcode = code
+        return e
+
+    p = tmp_path / "study.db"
+    full = translate(err(13), p)
+    assert full.errno == 28 and "the disk is full" in str(full) and full.filename == str(p)
+    io = translate(err(10 | (1 << 8)), p)  # an extended code: the primary code counts
+    assert io.errno == 5 and "a disk I/O error" in str(io)
+    assert "is not writable" in str(translate(err(8), p))
+    assert "cannot be opened" in str(translate(err(14), p))
+    other = translate(err(26), p)
+    assert isinstance(other, StoreDamaged) and "not a tdsmc study store" in str(other)
+    assert "--restart" not in str(other)  # no header of ours: never offered for deletion
+    assert _primary(err(266)) == 10 and _primary(sqlite3.Error("y")) is None
+
+
+def _run_tiny(tmp_path, samples=2, name="s.toml", extra=""):
+    s = tmp_path / name
+    s.write_text(tiny(samples=samples, extra=extra or factor(
+        "uncertainty.inertia_scale", distribution="uniform", low=0.7, high=1.0)))  # fmt: skip
+    out = tmp_path / "st"
+    summary = run_study(s, out, workers=1, progress=False)
+    return s, out, summary
+
+
+def test_store_round_trip_rows_and_result(tmp_path):
+    s, out, summary = _run_tiny(tmp_path)
+    assert (summary.n_planned, summary.n_already_done, summary.n_run) == (4, 0, 4)
+    assert summary.n_ok + summary.n_failed == 4
+    with Store(out, create=False) as st:
+        info = st.info()
+        assert info["n_dof"] == 3 and info["factor_paths"] == ["uncertainty.inertia_scale"]
+        assert info["study_hash"] == load_study(s).hash
+        cols, rows = st.rows()
+        assert cols[:7] == ["run_id", "condition", "controller", "seed", "status", "message",
+                            "t_stop"]  # fmt: skip
+        assert cols[7] == "uncertainty.inertia_scale" and cols[8:] == metric_columns(3)
+        assert [r[0] for r in rows] == sorted(r[0] for r in rows) and len(rows) == 4
+        assert st.done_ids() == {r[0] for r in rows}
+        assert st.count() == 4 and st.count("ok") == summary.n_ok
+        res = st.result("c00000-proposed")
+        assert list(res)[:3] == ["status", "message", "t_stop"] and res["status"] == "ok"
+        assert st.result("c09999-proposed") is None
+        assert st.insert_result("c00000-proposed", {"status": "ok"}) is False
+        planned = st.planned()
+        assert [p["run_id"] for p in planned] == [r[0] for r in rows]
+        assert planned[0]["factors"] == {"uncertainty.inertia_scale": rows[0][7]}
+    # a second run resumes: nothing left to do
+    again = run_study(s, out, workers=1, progress=False)
+    assert (again.n_already_done, again.n_run, again.n_planned) == (4, 0, 4)
+
+
+def test_export_csv_writes_repr_floats_and_empty_cells(tmp_path):
+    s, out, _ = _run_tiny(tmp_path)
+    n = export_csv(out, tmp_path / "x.csv")
+    rows = list(csv.reader((tmp_path / "x.csv").open()))
+    assert n == 4 and len(rows) == 5
+    with Store(out, create=False) as st:
+        cols, stored = st.rows()
+    assert rows[0] == cols
+    for got, want in zip(rows[1:], stored, strict=True):
+        assert got == ["" if v is None else repr(v) if isinstance(v, float) else str(v)
+                       for v in want]  # fmt: skip
+
+
+def test_rerun_scenario_is_the_planned_scenario(tmp_path):
+    s, out, _ = _run_tiny(tmp_path)
+    st = load_study(s)
+    p = make_plan(st)
+    sc, ctrl, stored = rerun_scenario(out, "c00001-ntsmc")
+    assert sc.to_toml() == p.scenarios[1].to_toml() and ctrl == "ntsmc"
+    assert stored["status"] == "ok"
+    with pytest.raises(StudyError, match=r"did you mean 'c00001-ntsmc'"):
+        rerun_scenario(out, "c00001-ntsmd")
+
+
+def test_compare_metrics_names_each_difference():
+    stored = {"status": "ok", "rmse_1": 1.0, "rmse_2": float("nan"), "peak_torque_1": 3.0,
+              "energy_1": None}  # fmt: skip
+    m = {"status": "ok", "rmse": [1.0, float("nan")], "energy": [None]}
+    assert compare_metrics(m, stored) == []
+    assert compare_metrics(m, stored, peak_torque=[3.0]) == []
+    assert compare_metrics(m, stored, peak_torque=[3.5]) == ["peak_torque_1"]
+    assert compare_metrics({**m, "rmse": [1.5, 0.0]}, stored) == ["rmse_1", "rmse_2"]
+    assert compare_metrics({**m, "status": "diverged", "energy": [0.0]}, stored) == [
+        "status", "energy_1"]  # fmt: skip
+
+
+def test_remove_store_deletes_ours_and_refuses_others(tmp_path):
+    s, out, _ = _run_tiny(tmp_path)
+    remove_store(out)
+    assert not any(p.name.startswith("study.db") and p.name != LOCK_NAME for p in out.iterdir())
+    (tmp_path / "f").mkdir()
+    con = sqlite3.connect(tmp_path / "f" / "study.db")
+    con.execute("CREATE TABLE notes (x)")
+    con.commit()
+    con.close()
+    with pytest.raises(StoreDamaged):
+        remove_store(tmp_path / "f")
+    assert (tmp_path / "f" / "study.db").exists()
+    remove_store(tmp_path / "nothing-here")  # nothing to delete
+
+
+# --------------------------------------------------------- refusals leave the folder as it was
+
+
+def _foreign_db(p: Path) -> None:
+    con = sqlite3.connect(p)
+    con.execute("CREATE TABLE notes (x)")
+    con.commit()
+    con.close()
+
+
+@pytest.mark.parametrize("kind", ["foreign", "random", "other-study", "preflight-new",
+                                  "preflight-existing", "preflight-nested"])  # fmt: skip
+def test_a_refused_study_leaves_the_folder_as_it_was(tmp_path, kind):
+    s = tmp_path / "s.toml"
+    s.write_text(tiny(extra=factor("uncertainty.inertia_scale", distribution="uniform",
+                                   low=0.7, high=1.0)))  # fmt: skip
+    bad = tmp_path / "bad.toml"  # valid, but every condition fails the pre-flight
+    bad.write_text(tiny(extra=BAD_DT))
+    out = tmp_path / "st"
+    study = s
+    if kind == "foreign":
+        out.mkdir()
+        _foreign_db(out / "study.db")
+    elif kind == "random":
+        out.mkdir()
+        (out / "study.db").write_bytes(os.urandom(4096))
+    elif kind == "other-study":
+        run_study(s, out, workers=1, progress=False)
+        (out / LOCK_NAME).unlink()  # (a store written before locks existed)
+        study = tmp_path / "s2.toml"
+        study.write_text(tiny(seed=9))
+    elif kind == "preflight-existing":
+        out.mkdir()
+        study = bad
+    elif kind == "preflight-nested":
+        out = tmp_path / "a" / "b" / "st"
+        study = bad
+    else:
+        study = bad
+    before = tree(tmp_path)
+    with pytest.raises(StudyError):
+        run_study(study, out, workers=1, progress=False)
+    assert tree(tmp_path) == before
+
+
+def test_a_refused_study_keeps_an_existing_lock_file(tmp_path):
+    out = tmp_path / "st"
+    out.mkdir()
+    _foreign_db(out / "study.db")
+    (out / LOCK_NAME).write_text("")
+    before = tree(tmp_path)
+    s = tmp_path / "s.toml"
+    s.write_text(tiny())
+    before = tree(tmp_path)
+    with pytest.raises(StudyError):
+        run_study(s, out, workers=1, progress=False)
+    assert tree(tmp_path) == before
+
+
+def test_a_study_refused_by_the_lock_touches_nothing(tmp_path):
+    s = tmp_path / "s.toml"
+    s.write_text(tiny())
+    out = tmp_path / "st"
+    out.mkdir()
+    with StudyLock(out):
+        before = tree(tmp_path)
+        with pytest.raises(StudyLocked, match=f"pid {os.getpid()}"):
+            run_study(s, out, workers=1, progress=False)
+        assert tree(tmp_path) == before
+
+
+def test_lock_created_flag_and_discard(tmp_path):
+    lk = StudyLock(tmp_path).acquire()
+    assert lk.created and (tmp_path / LOCK_NAME).read_text() == f"{os.getpid()}\n"
+    lk.release(discard=True)
+    assert not (tmp_path / LOCK_NAME).exists() and lk.fd is None
+    (tmp_path / LOCK_NAME).write_text("4242\n")  # a stale lock of a killed process
+    lk = StudyLock(tmp_path).acquire()
+    assert not lk.created and (tmp_path / LOCK_NAME).read_text() == f"{os.getpid()}\n"
+    lk.release(discard=True)  # not ours: kept (emptied)
+    assert (tmp_path / LOCK_NAME).read_text() == ""
+    lk = StudyLock(tmp_path, "tune.lock", "tdsmc tune", "tuning").acquire()
+    with pytest.raises(StudyLocked) as ei:
+        StudyLock(tmp_path, "tune.lock", "tdsmc tune", "tuning").acquire()
+    msg = str(ei.value)
+    assert "another 'tdsmc tune'" in msg and "one run of a tuning at a time" in msg
+    assert f"pid {os.getpid()}" in msg and f"kill {os.getpid()}" in msg
+    assert str(tmp_path / "tune.lock") in msg and ei.value.pid == os.getpid()
+    lk.release()
+    assert StudyLocked(tmp_path, None).pid is None
+    assert "(kill" not in str(StudyLocked(tmp_path, None))
+
+
+def test_a_lock_file_deleted_while_held_is_not_shared(tmp_path):
+    """The file a refused run deletes may have been opened by another process meanwhile:
+    the lock it then takes on the deleted file must not count (it starts again)."""
+    a = StudyLock(tmp_path).acquire()
+    fd = os.open(tmp_path / LOCK_NAME, os.O_RDWR)  # a second process's open, before the delete
+    a.release(discard=True)
+    import fcntl
+
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # it holds the deleted file's lock...
+    b = StudyLock(tmp_path).acquire()  # ...which does not stop a new lock at the path
+    assert b.created
+    with pytest.raises(StudyLocked):
+        StudyLock(tmp_path).acquire()
+    b.release()
+    os.close(fd)
+
+
+def test_new_dirs_and_their_removal(tmp_path):
+    d = tmp_path / "a" / "b" / "c"
+    made = new_dirs(d)
+    assert made == [d, d.parent, d.parent.parent]
+    assert new_dirs(tmp_path) == []
+    d.mkdir(parents=True)
+    (tmp_path / "a" / "keep").write_text("x")
+    remove_new_dirs(made)
+    assert not (tmp_path / "a" / "b").exists() and (tmp_path / "a" / "keep").exists()
