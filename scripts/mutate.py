@@ -82,6 +82,8 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/tune/objective.py": ["tests/test_pinned_tune.py"],
     "src/tdsmc/tune/runner.py": ["tests/test_pinned_tune.py", "tests/test_pinned_tune_runs.py"],
     "src/tdsmc/tune/command.py": ["tests/test_pinned_tune.py", "tests/test_pinned_tune_runs.py"],
+    # (test_outputs.py without its two runs of simulate/reproduce: the run-folder tests)
+    "src/tdsmc/io.py": ["tests/test_pinned_io.py", "tests/test_outputs.py", "-k", "not every_json"],
 }
 
 _CMP = {
