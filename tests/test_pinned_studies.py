@@ -532,3 +532,63 @@ def test_apply_controller_fields_reports_every_problem_at_once():
                         "per joint)")  # fmt: skip
     q = apply_controller_fields(p, {"m8": 2.0, "J_bar.0": 0.25}, 3)
     assert q.m8 == 2.0 and q.J_bar == (0.25, *p.J_bar[1:])
+
+
+@pytest.mark.parametrize("n_bad", [20, 21])
+def test_make_plan_the_count_line_only_past_20(n_bad):
+    with pytest.raises(StudyError) as ei:
+        make_plan(parse_study(tiny(samples=n_bad, controllers=("proposed",), extra=BAD_DT)))
+    probs = ei.value.problems
+    assert probs[-1].startswith(f"{n_bad} of {n_bad} sampled conditions fail the pre-flight")
+    more = [p for p in probs if p.startswith("... and")]
+    assert more == ([] if n_bad == 20 else ["... and 1 more conditions that fail"])
+    assert probs[0].startswith("condition 0 (time.sample_time_s = ")
+
+
+
+def test_controller_factor_and_override_problems():
+    one = ("proposed",)
+    probs = problems_of(tiny(controllers=one, extra=factor("controllers.ntsmc.H", distribution="uniform",
+                                                           low=0.1, high=0.2)))  # fmt: skip
+    assert probs == ["factor[0].path: got 'controllers.ntsmc.H'; controller 'ntsmc' is not in "
+                     "study.controllers; expected one of proposed (add 'ntsmc' to "
+                     "study.controllers)"]  # fmt: skip
+    probs = problems_of(tiny(controllers=one, extra=factor("controllers.proposex.m7",
+                                                           distribution="uniform", low=1.0,
+                                                           high=2.0)))  # fmt: skip
+    assert len(probs) == 1 and "controller 'proposex' is not in study.controllers" in probs[0]
+    assert "(add" not in probs[0] and "did you mean 'proposed'" in probs[0]
+    probs = problems_of(tiny(controllers=one, extra=factor("controllers.proposed.m7",
+                                                           distribution="uniform", low=-2.0,
+                                                           high=-1.0)))  # fmt: skip
+    assert probs and all(p.startswith("factor[0] (controllers.proposed.m7 = -2.0): ")
+                         for p in probs)  # fmt: skip  (the first refused value only)
+    probs = problems_of(tiny(controllers=one, extra='"controllers.proposed.m7" = -1.0\n'))
+    assert probs and all(p.startswith("overrides (controllers.proposed.m7 = -1.0): ")
+                         for p in probs)  # fmt: skip
+    probs = problems_of(tiny(controllers=one, extra='"controllers.proposed.m7.x" = 1.0\n'))
+    assert probs == ["overrides.controllers.proposed.m7.x: expected a controller field as "
+                     "controllers.<name>.<field>[.<joint index>]"]  # fmt: skip
+    # a fixed override and a factor of the same controller are checked together
+    st = parse_study(tiny(controllers=one, extra='"controllers.proposed.m8" = 2.0\n' + factor(
+        "controllers.proposed.m7", distribution="uniform", low=1.0, high=2.0)))  # fmt: skip
+    assert st.controller_overrides == {"proposed": {"m8": 2.0}}
+    p = make_plan(st)
+    prm = p.controller_params[run_id(0, "proposed")]
+    assert prm.m8 == 2.0 and prm.m7 == p.conditions[0].values["controllers.proposed.m7"]
+
+
+def test_scenario_factor_and_override_problems():
+    probs = problems_of(tiny(extra=factor("uncertainty.inertia_scale", distribution="uniform",
+                                          low=-1.0, high=-0.5)))  # fmt: skip
+    assert len(probs) == 1 and probs[0].startswith(
+        "factor[0] (uncertainty.inertia_scale = -1.0): uncertainty.inertia_scale: got -1.0")
+    probs = problems_of(tiny(extra='"uncertainty.inertia_scale" = -1.0\n'))
+    assert len(probs) == 1 and probs[0].startswith("overrides: uncertainty.inertia_scale: got -1.0")
+    probs = problems_of(tiny().replace("[study]\n", '[study]\nscenario = "nosuch"\n')
+                        + factor("uncertainty.inertia_scale", distribution="uniform", low=-1.0,
+                                 high=-0.5))  # fmt: skip
+    assert probs and all(p.startswith("study.scenario: ") for p in probs)  # no factor check
+    text = tiny().replace("[study]\n", '[study]\nscenario = "sub/base.toml"\n')
+    probs = problems_of(text)
+    assert probs and all(p.startswith("study.scenario: ") for p in probs)

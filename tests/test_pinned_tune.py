@@ -500,3 +500,31 @@ def test_cpu_model_is_text():
 # ------------------------------------------------------------------------------ the lock
 
 
+
+
+def test_plan_a_bad_tune_table_is_not_also_a_missing_trials_option(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(STUDY.format(tune="[tune]\ntrials = 0\n"))
+    with pytest.raises(T.TuneError) as ei:
+        C.plan("ntsmc", study=str(p), out=tmp_path / "o")
+    assert ei.value.problems == [f"{p}: tune.trials: got 0; expected an integer >= 1"]
+    p.write_text(STUDY.format(tune="[tune]\nseed = 4\n"))
+    with pytest.raises(T.TuneError) as ei:
+        C.plan("ntsmc", study=str(p), out=tmp_path / "o")
+    assert ei.value.problems == ["--trials: missing; expected an integer >= 1 (or trials in the "
+                                 "study file's [tune] table)"]  # fmt: skip
+    jobs, _, sec = C.plan("ntsmc", study=str(p), trials=2, out=tmp_path / "o")
+    assert jobs[0].seed == 4 and sec.seed == 4 and jobs[0].objective == T.Objective()
+    p.write_text(STUDY.format(tune="[tune]\ntrials = 2\n"))
+    jobs, _, _ = C.plan("ntsmc", study=str(p), out=tmp_path / "o")
+    assert jobs[0].seed == 0 and jobs[0].trials == 2
+    jobs, _, _ = C.plan("ntsmc", study=str(p), out=tmp_path / "o", objective=T.Objective(1.0, 2.0))
+    assert jobs[0].objective == T.Objective(1.0, 2.0)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(STUDY.format(tune="").replace("seed = 1", "seed = -1"))
+    with pytest.raises(T.TuneError) as ei:
+        C.plan("ntsmc", study=str(bad), trials=1, out=tmp_path / "o")
+    assert any("study.seed" in x for x in ei.value.problems)
+    with pytest.raises(T.TuneError) as ei:
+        C.plan("ntsmc", scenario="nosuch-scenario", trials=1, out=tmp_path / "o")
+    assert ei.value.problems and not (tmp_path / "o").exists()

@@ -182,3 +182,64 @@ def test_a_second_tune_process_refuses_naming_the_first_pid_and_a_stale_lock_is_
         if holder.poll() is None:
             holder.kill()
             holder.wait()
+
+
+def test_a_trial_left_running_is_interrupted_and_sampled_again(tmp_path, fake_sims):
+    import optuna
+
+    ref = R.run_job(_job(tmp_path / "ref", trials=3), progress=False)
+    job = _job(tmp_path / "k", trials=2)
+    R.run_job(job, progress=False)
+    study = optuna.load_study(study_name=T.STUDY_NAME, storage=f"sqlite:///{job.out / T.DB_NAME}")
+    t = study.ask()  # killed mid-trial: left RUNNING
+    t.set_user_attr("index", 2)
+    s = R.run_job(_job(tmp_path / "k", trials=3), progress=False)
+    assert (s.n_run, s.n_complete, s.n_interrupted) == (1, 3, 1)
+    assert s.best_value == ref.best_value and s.best_index == ref.best_index
+    rows = list(csv.DictReader(io.StringIO((job.out / "trials.csv").read_text())))
+    assert [r["outcome"] for r in rows] == ["ok", "ok", "interrupted", "ok"]
+    ref_rows = list(csv.DictReader(io.StringIO((ref.out / "trials.csv").read_text())))
+    names = list(tdsmc.controllers.REGISTRY["ntsmc"].search_space.names)
+    assert [r[n] for n in names for r in rows if r["outcome"] == "ok"] == [
+        r[n] for n in names for r in ref_rows]  # fmt: skip
+
+
+def test_a_trial_that_raises_is_stored_as_error_and_resumed(tmp_path, monkeypatch):
+    install_fake_sims(monkeypatch)
+    job = _job(tmp_path, trials=2)
+    real = tdsmc.sim.simulate_many
+
+    def boom(jobs, n_workers=None):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(tdsmc.sim, "simulate_many", boom)
+    with pytest.raises(RuntimeError, match="boom"):
+        R.run_job(job, progress=False)
+    assert loads_strict((job.out / "tune.json").read_text())["status"] == "running"
+    monkeypatch.setattr(tdsmc.sim, "simulate_many", real)
+    s = R.run_job(job, progress=False)
+    assert (s.n_run, s.n_complete) == (2, 2)
+    rows = list(csv.DictReader(io.StringIO((job.out / "trials.csv").read_text())))
+    assert [r["outcome"] for r in rows] == ["error", "ok", "ok"]
+    assert rows[0]["message"] == "RuntimeError: boom" and rows[0]["index"] == "0"
+
+
+def test_run_job_progress_lines(tmp_path, fake_sims, capsys):
+    s = R.run_job(_job(tmp_path, trials=2), progress=True)
+    err = capsys.readouterr().err.strip().splitlines()
+    rows = list(csv.DictReader(io.StringIO((s.out / "trials.csv").read_text())))
+    v = [float(r["value"]) for r in rows]
+    # the first trial always (a second has passed since none), the last always
+    assert err[0] == f"tune ntsmc: trial 1/2: {v[0]:.4g}; best {v[0]:.4g}"
+    assert err[-1] == f"tune ntsmc: trial 2/2: {v[1]:.4g}; best {min(v):.4g}"
+
+
+def test_all_with_a_one_controller_study_writes_its_folder(tmp_path, fake_sims):
+    p = tmp_path / "s.toml"
+    p.write_text(STUDY.format(tune="").replace('["ntsmc", "proposed"]', '["ntsmc"]'))
+    jobs, _, _ = C.plan("all", study=str(p), trials=1, out=tmp_path / "o")
+    assert [j.out for j in jobs] == [tmp_path / "o" / "ntsmc"]
+    s = C.tune("all", study=str(p), trials=1, out=tmp_path / "o", progress=False)
+    assert [x.out for x in s] == [tmp_path / "o" / "ntsmc"]
+    assert sorted(x.name for x in (tmp_path / "o").iterdir()) == ["ntsmc", "tune.lock"]
+    assert not (tmp_path / "o" / "comparison.json").exists()  # no held-out conditions
