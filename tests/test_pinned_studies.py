@@ -592,3 +592,30 @@ def test_scenario_factor_and_override_problems():
     text = tiny().replace("[study]\n", '[study]\nscenario = "sub/base.toml"\n')
     probs = problems_of(text)
     assert probs and all(p.startswith("study.scenario: ") for p in probs)
+
+
+def test_plan_records_are_frozen():
+    import dataclasses
+
+    st = parse_study(tiny(samples=1, controllers=("proposed",)))
+    p = make_plan(st)
+    for obj, field in ((p.conditions[0], "seed"), (p.runs[0], "seed"), (p, "runs")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, field, None)
+
+
+@pytest.mark.parametrize("mode", ["random", "grid"])
+def test_factor_values_are_plain_python_numbers(mode):
+    """A study built in Python may carry numpy values; the plan's values are plain numbers
+    (what the store writes and a rerun reads back)."""
+    text = tiny(samples=4, extra=factor("uncertainty.inertia_scale", **(
+        {"values": [0.7, 0.8]} if mode == "grid" else {"distribution": "choice",
+                                                       "values": [0.7, 0.8]})))  # fmt: skip
+    if mode == "grid":
+        text = text.replace("seed = 1", 'seed = 1\nmode = "grid"')
+    st = parse_study(text)
+    f = st.spec.factor[0].model_copy(update={"values": [np.float64(0.7), np.int64(1)]})
+    st.spec = st.spec.model_copy(update={"factor": [f]})
+    vals = [c.values["uncertainty.inertia_scale"] for c in conditions(st)]
+    assert set(vals) <= {0.7, 1} and len(set(vals)) == 2
+    assert {type(v) for v in vals} == {float, int}

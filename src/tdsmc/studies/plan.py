@@ -76,7 +76,7 @@ def _seed_sequence(study_seed: int, index: int) -> np.random.SeedSequence:
 
 def condition_seed(study_seed: int, index: int) -> int:
     """The seed of condition ``index`` (an integer in 0 .. 2**63 - 1)."""
-    state = _seed_sequence(study_seed, index).generate_state(1, dtype=np.uint64)
+    state = _seed_sequence(study_seed, index).generate_state(1, dtype=np.uint64)  # [0]: any n  # pragma: no mutate
     return int(state[0] >> np.uint64(1))
 
 
