@@ -104,11 +104,11 @@ def conditions(study: Study) -> list[Condition]:
         for p, point in enumerate(points):
             for rep in range(study.samples):
                 i = p * study.samples + rep
-                values = {f.path: _plain(v) for f, v in zip(study.factors, point, strict=True)}
+                values = {f.path: _plain(v) for f, v in zip(study.factors, point, strict=True)}  # same length  # pragma: no mutate
                 out.append(Condition(i, condition_seed(study.seed, i), values))
         return out
     for i in range(study.samples):
-        rng = np.random.default_rng(_seed_sequence(study.seed, i).spawn(1)[0])
+        rng = np.random.default_rng(_seed_sequence(study.seed, i).spawn(1)[0])  # [0]: any n  # pragma: no mutate
         values = {f.path: _draw(f, rng) for f in study.factors}
         out.append(Condition(i, condition_seed(study.seed, i), values))
     return out
@@ -161,7 +161,7 @@ def make_plan(study: Study, *, max_reported: int = 20) -> Plan:
         what = ", ".join(f"{k} = {_show(v)}" for k, v in c.values.items()) or "no factors"
         try:
             sc = condition_scenario(study.base, c)
-            if sc.n_dof != study.base.n_dof:
+            if sc.n_dof != study.base.n_dof:  # defensive: the schema refuses it first  # pragma: no mutate
                 raise ScenarioError([f"the robot has {sc.n_dof} joints; expected "
                                      f"{study.base.n_dof}, as the base scenario"])  # fmt: skip
             preflight(sc)
