@@ -528,3 +528,13 @@ def test_plan_a_bad_tune_table_is_not_also_a_missing_trials_option(tmp_path):
     with pytest.raises(T.TuneError) as ei:
         C.plan("ntsmc", scenario="nosuch-scenario", trials=1, out=tmp_path / "o")
     assert ei.value.problems and not (tmp_path / "o").exists()
+
+
+def test_tune_records_are_frozen():
+    import dataclasses
+
+    sc = tiny_scenario()
+    for obj, field in ((T.Objective(), "effort_weight_rad"),
+                       (T.TuneCondition("a", {}, sc), "label"), (T.TuneSection(), "trials")):  # fmt: skip
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, field, None)
