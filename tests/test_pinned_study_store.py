@@ -12,6 +12,7 @@ import csv
 import hashlib
 import os
 import sqlite3
+import sys
 from pathlib import Path
 
 import pytest
@@ -362,3 +363,144 @@ def test_new_dirs_and_their_removal(tmp_path):
     (tmp_path / "a" / "keep").write_text("x")
     remove_new_dirs(made)
     assert not (tmp_path / "a" / "b").exists() and (tmp_path / "a" / "keep").exists()
+
+
+def test_an_empty_store_holds_no_study(tmp_path):
+    d = tmp_path / "st"
+    d.mkdir()
+    (d / "study.db").write_bytes(b"")
+    with pytest.raises(StudyError, match="its study.db holds no study"):
+        export_csv(d, tmp_path / "x.csv")
+    with pytest.raises(StudyError, match="its study.db holds no study"):
+        rerun_scenario(d, "c00000-proposed")
+    assert not (tmp_path / "x.csv").exists() and (d / "study.db").read_bytes() == b""
+    with pytest.raises(FileNotFoundError):
+        Store(tmp_path / "none", create=False)
+    assert not (tmp_path / "none").exists()
+
+
+def test_rerun_scenario_of_a_controller_factor_run(tmp_path):
+    s, out, _ = _run_tiny(tmp_path, extra=factor("controllers.proposed.m7",
+                                                 distribution="uniform", low=2.0, high=3.0))  # fmt: skip
+    p = make_plan(load_study(s))
+    sc, ctrl, stored = rerun_scenario(out, "c00001-proposed")
+    assert ctrl == p.controller_params["c00001-proposed"] and ctrl.m7 == p.conditions[1].values[
+        "controllers.proposed.m7"]  # fmt: skip
+    assert rerun_scenario(out, "c00001-ntsmc")[1] == "ntsmc"
+    with Store(out, create=False) as st:
+        cols, rows = st.rows()
+    assert "controllers.proposed.m7" in cols
+    i = cols.index("controllers.proposed.m7")
+    assert {r[0]: r[i] for r in rows}["c00001-ntsmc"] is None  # not that controller's factor
+
+
+def test_export_parquet_has_the_csv_rows(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    from tdsmc.studies.export import export_parquet, parquet_problem
+
+    assert parquet_problem() == []
+    s, out, _ = _run_tiny(tmp_path)
+    assert export_parquet(out, tmp_path / "x.parquet") == 4
+    t = pq.read_table(tmp_path / "x.parquet").to_pydict()
+    with Store(out, create=False) as st:
+        cols, rows = st.rows()
+    assert list(t) == cols
+    assert [tuple(t[c][i] for c in cols) for i in range(4)] == [tuple(r) for r in rows]
+
+
+# ------------------------------------------------------------------------------ the runner
+
+
+def test_worker_problems_one_line_per_worker():
+    from tdsmc.studies.runner import worker_problems
+
+    assert worker_problems({}, "1.0", "abc") == [
+        "--scheduler: the Dask cluster has no workers; expected at least one ('dask worker "
+        "ADDRESS')"]  # fmt: skip
+    ok = {"ok": True, "version": "1.0", "source": "abc", "file": "/x"}
+    assert worker_problems({"tcp://a": ok, "tcp://b": ok}, "1.0", "abc") == []
+    probs = worker_problems({"tcp://c": {"ok": False, "error": "ImportError: no"},
+                             "tcp://b": "weird", "tcp://a": {**ok, "version": "0.9"},
+                             "tcp://d": {**ok, "source": "zzz"}, "tcp://e": ok}, "1.0", "abc")  # fmt: skip
+    assert [p.split(":")[0] + ":" + p.split(":")[1] for p in probs] == [
+        "Dask worker tcp://a", "Dask worker tcp://b", "Dask worker tcp://c", "Dask worker tcp://d"]  # fmt: skip
+    assert "runs tdsmc 0.9 from /x (source abc)" in probs[0]
+    assert "cannot import tdsmc ('weird')" in probs[1]
+    assert "cannot import tdsmc (ImportError: no)" in probs[2]
+    assert "(source zzz)" in probs[3]
+
+
+def test_progress_lines(capsys):
+    from tdsmc.studies.runner import _Progress
+
+    p = _Progress(4, 1, True, stream=sys.stderr)
+    p.update(True)  # the first: more than a second since none
+    p.update(False)  # within the second, not the last: quiet
+    p.update(True)  # the last: always
+    assert capsys.readouterr().err.splitlines() == ["study: 2/4 done, 0 failed",
+                                                    "study: 4/4 done, 1 failed"]  # fmt: skip
+    q = _Progress(10, 0, True, stream=sys.stderr)
+    q.update(True)
+    q.update(True, force=True)
+    assert capsys.readouterr().err.splitlines() == ["study: 1/10 done, 0 failed",
+                                                    "study: 2/10 done, 0 failed"]  # fmt: skip
+    r = _Progress(1, 0, False, stream=sys.stderr)
+    r.update(False)
+    assert capsys.readouterr().err == "" and (r.done, r.failed) == (1, 1)
+
+
+def test_run_one_and_a_failing_run_is_a_row(tmp_path, monkeypatch):
+    from tdsmc.studies import runner as rn
+
+    st = parse_study(tiny(samples=1, controllers=("proposed",), extra=factor(
+        "controllers.proposed.m7", distribution="uniform", low=2.0, high=3.0)))  # fmt: skip
+    p = make_plan(st)
+    sc = p.scenarios[0]
+    prm = p.controller_params["c00000-proposed"]
+    got = rn.run_one({"run_id": "c00000-proposed", "scenario_toml": sc.to_toml(),
+                      "controller": "proposed", "n_dof": 3,
+                      "controller_params": prm.model_dump(mode="python")})  # fmt: skip
+    want = rn._execute("c00000-proposed", sc, prm, 3)
+    assert got["run_id"] == "c00000-proposed"
+    drop = lambda r: {k: v for k, v in r.items() if k != "wall_time_s"}  # noqa: E731
+    assert drop(got["row"]) == drop(want["row"]) and got["row"]["status"] == "ok"
+    plain = rn.run_one({"run_id": "x", "scenario_toml": sc.to_toml(), "controller": "proposed",
+                        "n_dof": 3})  # fmt: skip
+    assert drop(plain["row"]) == drop(rn._execute("x", sc, "proposed", 3)["row"])
+
+    def boom(*a, **k):
+        raise ValueError("bad luck")
+
+    monkeypatch.setattr("tdsmc.sim.simulate", boom)
+    assert rn._execute("y", sc, "proposed", 3) == {
+        "run_id": "y", "row": {"status": "error", "message": "ValueError: bad luck"}}  # fmt: skip
+    monkeypatch.setattr("tdsmc.sim.simulate_many", boom)  # the batch fails: one run at a time
+    assert rn._execute_condition([("a", "proposed"), ("b", "ntsmc")], sc, 3) == [
+        {"run_id": "a", "row": {"status": "error", "message": "ValueError: bad luck"}},
+        {"run_id": "b", "row": {"status": "error", "message": "ValueError: bad luck"}}]  # fmt: skip
+
+
+def test_run_study_says_what_it_plans(tmp_path, capsys):
+    s = tmp_path / "s.toml"
+    s.write_text(tiny(samples=2, extra=factor("uncertainty.inertia_scale",
+                                              distribution="uniform", low=0.7, high=1.0)))  # fmt: skip
+    run_study(s, tmp_path / "st", workers=1, progress=True)
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "study: 4 runs planned (2 conditions x 2 controllers), 0 already done, 4 to run"
+    assert err[-1] == "study: 4/4 done, 0 failed"
+    run_study(s, tmp_path / "st", workers=2, progress=True)
+    assert capsys.readouterr().err.splitlines() == [
+        "study: 4 runs planned (2 conditions x 2 controllers), 4 already done, 0 to run"]  # fmt: skip
+
+
+def test_interrupted_and_disk_full_messages(tmp_path):
+    from tdsmc.studies.runner import StudyDiskFull, StudyInterrupted
+
+    e = StudyInterrupted(3, 8, tmp_path / "study.db")
+    assert str(e) == (f"interrupted: 3 of 8 runs are stored in {tmp_path / 'study.db'}; rerun "
+                      "the same command to resume") and (e.n_stored, e.n_planned) == (3, 8)  # fmt: skip
+    full = StudyDiskFull(OSError(28, "No space left on device"), 5, 8, "DB")
+    assert str(full) == ("DB: writing the study store failed: No space left on device; 5 of 8 "
+                         "runs are stored; free some space and rerun the same command to resume")
+    unknown = StudyDiskFull(OSError(5, "I/O error"), None, 8, "DB")
+    assert "every run stored before is kept" in str(unknown)
