@@ -10,7 +10,9 @@ closed-form stand-in (``fake_sims``) where only the bookkeeping around them is u
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import math
 import os
 import sys
@@ -538,3 +540,95 @@ def test_tune_records_are_frozen():
                        (T.TuneCondition("a", {}, sc), "label"), (T.TuneSection(), "trials")):  # fmt: skip
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(obj, field, None)
+
+
+# ------------------------------------------------------------- the runner's pure functions
+
+
+def _trial(number, state, value=None, **attrs):
+    from optuna.trial import TrialState
+
+    return SimpleNamespace(number=number, state=getattr(TrialState, state), value=value,
+                           values=None if value is None else [value], user_attrs=attrs,
+                           params={"H": 0.1 * (number + 1), "kappa1": 2.0, "kappa2": None,
+                                   "zeta1/zeta2": "7/5"})  # fmt: skip
+
+
+def test_outcomes_of_stored_trials():
+    assert R._outcome(_trial(0, "COMPLETE", 1.0)) == "ok"
+    assert R._outcome(_trial(0, "RUNNING")) == "running"
+    assert R._outcome(_trial(0, "FAIL", outcome="diverged")) == "diverged"
+    assert R._outcome(_trial(0, "FAIL", outcome="error")) == "error"
+    assert R._outcome(_trial(0, "FAIL")) == "interrupted"
+    assert R._outcome(_trial(0, "WAITING", outcome="diverged")) == "interrupted"
+    assert R._outcome(_trial(0, "PRUNED", outcome="error")) == "error"
+
+
+class _FakeStudy:
+    def __init__(self, trials):
+        self.trials = trials
+
+    def get_trials(self, deepcopy=False, states=None):
+        return [t for t in self.trials if states is None or t.state in states]
+
+
+def test_budget_and_best_by_index():
+    ts = [_trial(0, "COMPLETE", 2.0, index=1), _trial(1, "FAIL", index=0, outcome="diverged"),
+          _trial(2, "FAIL", index=2), _trial(3, "COMPLETE", 1.0, index=3),
+          _trial(4, "COMPLETE", 1.0, index=2), _trial(5, "RUNNING", index=4),
+          _trial(6, "COMPLETE", 3.0)]  # fmt: skip
+    st = _FakeStudy(ts)
+    assert [t.number for t in R._budget(st)] == [1, 0, 4, 3, 6]  # by index (else number)
+    assert R._best(st).number == 4  # the lowest value, then the lowest index
+    assert R._best(_FakeStudy([ts[1], ts[2]])) is None
+
+
+def test_trials_csv_rows():
+    ts = [_trial(1, "COMPLETE", 0.25, index=1, rmse_rad=0.1, effort=2.0, chattering=0.5,
+                 duration_s=1.5),
+          _trial(0, "FAIL", index=0, outcome="diverged", failed_condition="c", message="m")]  # fmt: skip
+    text = R._trials_csv(ts, REGISTRY["ntsmc"])
+    rows = list(csv.reader(io.StringIO(text)))
+    assert rows[0] == ["index", "number", "outcome", "value", "rmse_rad", "effort", "chattering",
+                       "H", "kappa1", "kappa2", "zeta1/zeta2", "failed_condition", "message",
+                       "duration_s"]  # fmt: skip
+    assert rows[1] == ["0", "0", "diverged", "", "", "", "", "0.1", "2.0", "", "7/5", "c", "m", ""]
+    assert rows[2] == ["1", "1", "ok", "0.25", "0.1", "2.0", "0.5", repr(0.1 * 2), "2.0", "",
+                       "7/5", "", "", "1.5"]  # fmt: skip
+
+
+def test_source_text_and_distributions():
+    assert R._source_text({"study": "s.toml", "n_conditions": 3}) == (
+        "the 3 sampled conditions of s.toml")  # fmt: skip
+    assert R._source_text({"study": None, "scenario": "paper", "n_conditions": 4}) == (
+        "the 4 default conditions of scenario 'paper'")  # fmt: skip
+    import optuna
+
+    from tdsmc.controllers.search import Float
+
+    space = REGISTRY["ntsmc"].search_space
+    d = R._distributions(space)
+    assert list(d) == list(space.names)
+    for dim in space.dims:
+        if isinstance(dim, Float):
+            assert d[dim.name] == optuna.distributions.FloatDistribution(dim.low, dim.high,
+                                                                         log=dim.log)  # fmt: skip
+        else:
+            assert d[dim.name] == optuna.distributions.CategoricalDistribution(list(dim.choices))
+    assert any(isinstance(x, Float) and x.log for x in space.dims)
+    assert any(not isinstance(x, Float) for x in space.dims)
+
+
+def test_cpu_model_without_proc_cpuinfo(monkeypatch):
+    import builtins
+    import platform
+
+    real = builtins.open
+
+    def no_proc(path, *a, **k):
+        if str(path) == "/proc/cpuinfo":
+            raise OSError("no /proc")
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", no_proc)
+    assert C._cpu_model() == (platform.processor() or platform.machine())
