@@ -297,8 +297,10 @@ def test_exchange_swaps_two_folders(tmp_path):
     b.mkdir()
     (a / "in_a").write_text("")
     (b / "in_b").write_text("")
-    if not tio._exchange(a, b):  # pragma: no cover - not Linux, or no renameat2
-        pytest.skip("no atomic exchange here")
+    if not sys.platform.startswith("linux"):  # pragma: no cover
+        assert tio._exchange(a, b) is False
+        return
+    assert tio._exchange(a, b) is True  # renameat2(RENAME_EXCHANGE): Linux >= 3.15
     assert [p.name for p in a.iterdir()] == ["in_b"] and [p.name for p in b.iterdir()] == ["in_a"]
     with pytest.raises(OSError) as ei:
         tio._exchange(a, tmp_path / "missing")
@@ -395,3 +397,21 @@ def test_verify_run_dir_refusals(tmp_path):
     assert ei.value.problems == [f"{str(d)!r}: manifest does not mark the run complete"]
     (d / "manifest.json").write_text(json.dumps({"format": "tdsmc-run", "complete": True}))
     assert verify_run_dir(d)["complete"] is True
+
+
+def test_a_previous_run_that_cannot_be_deleted_does_not_fail_the_new_one(tmp_path, monkeypatch):
+    """The new run is in place once swapped; removing the previous one is best effort (an
+    undeletable file in it must not turn a complete run into an error)."""
+    dest = tmp_path / "out"
+    _run(dest, {"a.txt": "1"})
+    real = tio.shutil.rmtree
+
+    def rmtree(path, ignore_errors=False, **kw):
+        if not ignore_errors:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path, ignore_errors=True, **kw)
+
+    monkeypatch.setattr(tio.shutil, "rmtree", rmtree)
+    _run(dest, {"b.txt": "2"})
+    assert sorted(p.name for p in dest.iterdir()) == ["b.txt", "manifest.json"]
+    verify_run_dir(dest)
