@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import math
 import os
 import sqlite3
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tdsmc.studies import StudyError, load_study, make_plan, parse_study, run_study
@@ -504,3 +506,131 @@ def test_interrupted_and_disk_full_messages(tmp_path):
                          "runs are stored; free some space and rerun the same command to resume")
     unknown = StudyDiskFull(OSError(5, "I/O error"), None, 8, "DB")
     assert "every run stored before is kept" in str(unknown)
+
+
+# ------------------------------------------------------------------- stores that are not ours
+
+
+def _sqlite(p: Path, *sql: str, app: int | None = None) -> None:
+    con = sqlite3.connect(p)
+    if app is not None:
+        con.execute(f"PRAGMA application_id = {app}")
+    for q in sql:
+        con.execute(q)
+    con.commit()
+    con.close()
+
+
+def test_check_ours_refuses_each_kind_of_foreign_database(tmp_path):
+    def refused(name, *sql, app=None, match=""):
+        d = tmp_path / name
+        d.mkdir()
+        _sqlite(d / "study.db", *sql, app=app)
+        before = (d / "study.db").read_bytes()
+        with pytest.raises(StoreDamaged, match=match):
+            Store(d)
+        assert (d / "study.db").read_bytes() == before
+        assert sorted(p.name for p in d.iterdir()) == ["study.db"]
+
+    refused("app", "CREATE TABLE study (x)", app=APPLICATION_ID + 1,
+            match=f"another program \\(application id {APPLICATION_ID + 1}, tables study\\)")
+    refused("tables", "CREATE TABLE study (x)", "CREATE TABLE planned (x)",
+            match="another program")  # results missing
+    refused("columns", "CREATE TABLE study (study_toml, study_hash, base_scenario_toml, "
+            "factor_paths)", "CREATE TABLE planned (x)", "CREATE TABLE results (x)",
+            match="'study' table without the columns")  # n_dof missing  # fmt: skip
+    many = [f"CREATE TABLE t{i} (x)" for i in range(7)]
+    refused("many", *many, match=r"tables t0, t1, t2, t3, t4\)")
+    # an empty SQLite file of ours (application id set, no tables) becomes a store
+    d = tmp_path / "ours-empty"
+    d.mkdir()
+    _sqlite(d / "study.db", app=APPLICATION_ID)
+    with Store(d) as st:
+        assert st.info() is None
+
+
+def _good_store(tmp_path) -> Path:
+    s, out, _ = _run_tiny(tmp_path)
+    with sqlite3.connect(out / "study.db") as con:
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    return out
+
+
+@pytest.mark.parametrize("sql, what", [
+    ("UPDATE study SET n_dof = 0", "does not read back"),
+    ("UPDATE study SET n_dof = 'x'", "does not read back"),
+    ("UPDATE study SET factor_paths = '{\"a\": 1}'", "does not read back"),
+    ("UPDATE study SET factor_paths = '[1]'", "does not read back"),
+    ("UPDATE study SET study_toml = 'x = = 1'", "does not read back"),
+    ("UPDATE study SET base_scenario_toml = '[a'", "does not read back"),
+    ("UPDATE study SET factor_paths = 'not json'", "JSONDecodeError"),
+])  # fmt: skip
+def test_a_study_row_that_does_not_read_back_is_damaged(tmp_path, sql, what):
+    out = _good_store(tmp_path)
+    with sqlite3.connect(out / "study.db") as con:
+        con.execute(sql)
+    with Store(out, create=False) as st, pytest.raises(StoreDamaged, match=what) as ei:
+        st.info()
+    assert "start over with --restart" in str(ei.value)  # ours (its header says so)
+
+
+def test_a_store_with_one_row_is_ours_and_an_n_dof_of_1_reads(tmp_path):
+    out = _good_store(tmp_path)
+    with sqlite3.connect(out / "study.db") as con:
+        con.execute("UPDATE study SET n_dof = 1")
+    with Store(out, create=False) as st:
+        assert st.info()["n_dof"] == 1
+        assert metric_columns(1) == [c for c in st.rows()[0] if c[-2:] == "_1"] + ["wall_time_s"]
+
+
+def test_result_row_writes_none_for_values_that_do_not_exist(tmp_path):
+    from types import SimpleNamespace
+
+    from tdsmc.metrics import run_measures
+    from tdsmc.studies.store import result_row
+
+    st = parse_study(tiny(samples=1, controllers=("proposed",)))
+    sc = make_plan(st).scenarios[0]
+    from tdsmc.sim import simulate
+
+    res = simulate(sc, "proposed")
+    row = result_row(res, 3, sc)
+    m = run_measures(res.t, res.q, res.q_ref, res.tau_cmd, res.tau_applied, sc.tau_max_array(),
+                     rmse_window=tuple(map(float, sc.metrics.rmse_window_s)),
+                     dt=sc.time.sample_time_s, tol=sc.metrics.convergence_tol_rad,
+                     cutoff_hz=sc.metrics.chattering_cutoff_hz)  # fmt: skip
+    assert list(row) == ["status", "message", "t_stop"] + metric_columns(3)
+    for name in PER_JOINT:
+        for j in range(3):
+            v = float(m[name][j])
+            assert row[f"{name}_{j + 1}"] == (v if math.isfinite(v) else None)
+    assert row["wall_time_s"] == float(res.wall_time_s)
+    assert result_row(res, 3)["rmse_1"] == row["rmse_1"]  # the scenario parsed from the result
+    fake = SimpleNamespace(**{k: getattr(res, k) for k in ("t", "q", "q_ref", "tau_cmd",
+                                                            "tau_applied", "status", "message",
+                                                            "t_stop")},
+                           wall_time_s=float("nan"), scenario=sc)  # fmt: skip
+    assert result_row(fake, 3, sc)["wall_time_s"] is None
+    fake.wall_time_s = None
+    assert result_row(fake, 3, sc)["wall_time_s"] is None
+    fake.q = res.q * np.nan  # every error metric undefined
+    assert result_row(fake, 3, sc)["rmse_1"] is None
+
+
+def test_remove_store_refuses_a_link_or_a_folder(tmp_path):
+    d = tmp_path / "st"
+    d.mkdir()
+    (d / "study.db").mkdir()
+    with pytest.raises(StoreDamaged, match="is not a regular file; refusing to delete it"):
+        remove_store(d)
+    (d / "study.db").rmdir()
+    (tmp_path / "elsewhere.db").write_bytes(b"x")
+    os.symlink(tmp_path / "elsewhere.db", d / "study.db")
+    with pytest.raises(StoreDamaged, match="is not a regular file"):
+        remove_store(d)
+    assert (tmp_path / "elsewhere.db").read_bytes() == b"x"
+    (d / "study.db").unlink()
+    (d / "study.db").write_bytes(b"")  # empty: nothing of anyone's
+    (d / "study.db-wal").write_bytes(b"")
+    remove_store(d)
+    assert list(d.iterdir()) == []
