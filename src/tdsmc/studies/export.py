@@ -74,7 +74,7 @@ def rerun_scenario(directory, run_id: str) -> tuple[Scenario, str, dict | None]:
             import difflib
 
             ids = [r[0] for r in st.con.execute("SELECT run_id FROM planned")]
-            close = difflib.get_close_matches(run_id, ids, n=1)
+            close = difflib.get_close_matches(run_id, ids, n=1)  # close[0]: any n  # pragma: no mutate
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise StudyError([f"RUN_ID: got {run_id!r}; expected a run id of the study such "
                               f"as {ids[0]!r}{hint}"])  # fmt: skip
@@ -82,7 +82,7 @@ def rerun_scenario(directory, run_id: str) -> tuple[Scenario, str, dict | None]:
     import json
 
     base = Scenario.from_toml(info["base_scenario_toml"])
-    cond = Condition(row[0], row[2], json.loads(row[3]))
+    cond = Condition(row[0], row[2], json.loads(row[3]))  # index unused below  # pragma: no mutate
     controller = row[1]
     if row[4] is not None:  # the study set some of this controller's fields
         from ..controllers import controller_class
