@@ -634,3 +634,26 @@ def test_remove_store_refuses_a_link_or_a_folder(tmp_path):
     (d / "study.db-wal").write_bytes(b"")
     remove_store(d)
     assert list(d.iterdir()) == []
+
+
+def test_planned_rows_and_close(tmp_path):
+    s, out, _ = _run_tiny(tmp_path)
+    p = make_plan(load_study(s))
+    st = Store(out, create=False)
+    assert [(r["run_id"], r["condition"], r["controller"], r["seed"], r["factors"])
+            for r in st.planned()] == sorted(
+        (r.run_id, r.condition, r.controller, r.seed, r.values) for r in p.runs)  # fmt: skip
+    con = st.con
+    st.close()
+    assert st.con is None
+    with pytest.raises(sqlite3.ProgrammingError):  # closed
+        con.execute("SELECT 1")
+    st.close()  # twice: nothing to do
+
+
+def test_a_study_table_with_exactly_the_required_columns_is_accepted(tmp_path):
+    d = tmp_path / "st"
+    d.mkdir()
+    _sqlite(d / "study.db", "CREATE TABLE study (study_toml, study_hash, base_scenario_toml, "
+            "factor_paths, n_dof)", "CREATE TABLE planned (x)", "CREATE TABLE results (x)")  # fmt: skip
+    Store(d).close()  # the columns check passes (what is missing shows when it is read)
