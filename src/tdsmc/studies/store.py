@@ -504,7 +504,7 @@ class StudyLock:
                 continue
             self.fd, self.created = fd, created
             with contextlib.suppress(OSError):  # a full disk: the lock holds, the pid is not shown
-                os.ftruncate(fd, 0)
+                os.ftruncate(fd, 0)  # then the pid from byte 0: 0 or 1 alike  # pragma: no mutate
                 os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
             return self
         raise StudyLocked(self.path.parent, None, self.command, self.path.name, self.what)
@@ -561,7 +561,7 @@ def _read_pid(fd: int) -> int | None:
     """The pid written in a held lock file (it may be being written: retry briefly)."""
     for _ in range(20):
         try:
-            text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()  # a pid: < 32 digits  # pragma: no mutate
         except OSError:
             return None
         if text.isdigit():
