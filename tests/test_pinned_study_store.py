@@ -657,3 +657,40 @@ def test_a_study_table_with_exactly_the_required_columns_is_accepted(tmp_path):
     _sqlite(d / "study.db", "CREATE TABLE study (study_toml, study_hash, base_scenario_toml, "
             "factor_paths, n_dof)", "CREATE TABLE planned (x)", "CREATE TABLE results (x)")  # fmt: skip
     Store(d).close()  # the columns check passes (what is missing shows when it is read)
+
+
+def test_progress_every_second_not_more_often(capsys):
+    import time as _time
+
+    from tdsmc.studies.runner import _Progress
+
+    p = _Progress(10, 0, True, stream=sys.stderr)
+    p.last = _time.monotonic() - 1.2  # 1.2 s since the last line: due
+    p.update(True)
+    p.last = _time.monotonic() - 0.5  # half a second: not yet
+    p.update(True)
+    assert capsys.readouterr().err.splitlines() == ["study: 1/10 done, 0 failed"]
+
+
+def test_run_study_defaults_and_refusals(tmp_path, capsys, monkeypatch):
+    from tdsmc.studies.runner import StudyDiskFull
+    from tdsmc.studies.store import StoreWriteError
+
+    s = tmp_path / "s.toml"
+    s.write_text(tiny(samples=1))
+    (tmp_path / "file").write_text("")
+    with pytest.raises(StudyError, match="is an existing file"):
+        run_study(load_study(s), tmp_path / "file", workers=1)  # a Study object, a bad --out
+    summary = run_study(s, tmp_path / "st", workers=1)  # progress by default
+    assert "study: 2 runs planned" in capsys.readouterr().err
+    assert 0 < summary.wall_time_s < 600
+    out = tmp_path / "full" / "st"
+
+    def full(self, *a, **k):
+        raise StoreWriteError(28, "the disk is full", str(self.path))
+
+    monkeypatch.setattr(Store, "initialise", full)
+    before = tree(tmp_path)
+    with pytest.raises(StudyDiskFull, match="writing the study store failed: the disk is full"):
+        run_study(s, out, workers=1, progress=False)
+    assert tree(tmp_path) == before  # nothing stored: no store, no lock, no folder left
