@@ -274,7 +274,9 @@ def _count(db: Path) -> int:
 
 
 def test_a_second_study_run_refuses_at_once_naming_the_first_pid(tmp_path):
-    s = study_file(tmp_path, samples=12, duration=2.5, substeps=60)
+    # long enough (96 short runs) that the first is still running when the second has started
+    # at load 10 (12 runs raced: the first finished during the second's start-up)
+    s = study_file(tmp_path, samples=96, duration=2.5, substeps=60)
     out = tmp_path / "st"
     cmd = [sys.executable, "-m", "tdsmc", "study", "run", str(s), "--out", str(out),
            "--workers", "1", "-q"]  # fmt: skip
