@@ -303,20 +303,74 @@ def proposed_joint(p, state, n, i, k, q_i, e, ed, qdd_ref_i, acc, jb, m7, m8, dw
 
 @njit_inline
 def proposed_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
-    """One sample of the proposed law, eqs. (27), (28), (31)-(33), (47), (51)-(52)
-    (:func:`proposed_joint` for each joint).
+    """One sample of the proposed law, eqs. (27), (28), (31)-(33), (47), (51)-(52).
+
+    The law is written out here, not called through :func:`proposed_joint` (which the extended
+    laws of :mod:`tdsmc.controllers.adaptive` share): measured on the paper's 20 s run, the
+    compiled loop with the shared function took 31-33 ms against 27.7-28.5 ms with this body
+    (docs/performance.md). tests/test_adaptive.py keeps the two equal bit for bit (every
+    extended law with its rates at zero against this kernel).
 
     Internals written: S, gamma, W_hat, Psi.
     """
     n = q.shape[0]
+    o = N_VEC * n
+    K = p[o + S_K]
     k = state[6 * n]
+    tde_applied = p[o + S_TDE_APPLIED] > 0.5
+    psi_exact = p[o + S_PSI_EXACT] > 0.5
     for i in range(n):
-        acc = tde_acceleration(p, state, n, i, k, q[i])
-        tau, S, gamma, w_hat, psi = proposed_joint(
-            p, state, n, i, k, q[i], q[i] - q_ref[i], qd[i] - qd_ref[i], qdd_ref[i], acc,
-            p[V_JBAR * n + i], p[V_M7 * n + i], p[V_M8 * n + i], p[V_DW * n + i], 1.0, 0.0, False,
+        jb = p[V_JBAR * n + i]
+        zeta = p[V_ZETA * n + i]
+        xi = p[V_XI * n + i]
+        m3 = p[V_M3 * n + i]
+        m4 = p[V_M4 * n + i]
+        # --- TDE, eqs. (27)-(28)
+        if k >= 3.0:  # t > T = 2K
+            acc = (q[i] - 2.0 * state[ST_QPREV * n + i] + state[ST_QPREV2 * n + i]) / (K * K)
+        else:
+            acc = 0.0
+        tau_prev = state[ST_TAUSAT * n + i] if tde_applied else state[ST_TAU * n + i]
+        w_hat = tau_prev - jb * acc
+        # --- auxiliary system, eq. (31), one Euler step with the previous Delta_tau
+        gamma = state[ST_GAMMA * n + i]
+        if k >= 1.0:
+            aux = ft_term(
+                gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
+            )
+            gdot = (-zeta * gamma - xi * sgn(gamma) + state[ST_DTAU * n + i]) / jb - aux
+            gamma = gamma + K * gdot
+        aux = ft_term(
+            gamma, m3, m4, p[o + S_L3], p[o + S_L4], p[o + S_A1], p[o + S_R1], p[o + S_H1]
+        )
+        # --- surface, eq. (47)
+        e = q[i] - q_ref[i]
+        ed = qd[i] - qd_ref[i]
+        phi1 = e
+        phi2 = ed - gamma
+        g, dg, dg_printed = _surface_term(
+            phi1, p[V_M5 * n + i], p[V_M6 * n + i], p[o + S_L5], p[o + S_L6], p[o + S_A2],
+            p[o + S_R2], p[o + S_H2], p[o + S_CHI], p[V_EPS5 * n + i], p[V_EPS6 * n + i],
+            not psi_exact,
         )  # fmt: skip
+        S = phi2 + g
+        psi = (dg if psi_exact else dg_printed) * ed  # phi1' = phi2 + gamma = e'
+        # --- control law, eq. (52)
+        tau_eq = w_hat + jb * (qdd_ref[i] - (zeta * gamma + xi * sgn(gamma)) / jb - aux - psi)
+        reach = ft_term(S, p[V_M7 * n + i], p[V_M8 * n + i], p[o + S_L7], p[o + S_L8], p[o + S_A3],
+                        p[o + S_R3], p[o + S_H3])  # fmt: skip
+        tau_r = -p[V_DW * n + i] * sgn(S) - reach
+        tau = tau_eq + tau_r
+        tmax = p[V_TAUMAX * n + i]
+        tau_sat = min(max(tau, -tmax), tmax)
         tau_out[i] = tau
+        # --- state update
+        state[ST_QPREV2 * n + i] = state[ST_QPREV * n + i]
+        state[ST_QPREV * n + i] = q[i]
+        state[ST_TAUSAT * n + i] = tau_sat
+        state[ST_TAU * n + i] = tau
+        state[ST_GAMMA * n + i] = gamma
+        state[ST_DTAU * n + i] = tau_sat - tau
         int_out[0, i] = S
         int_out[1, i] = gamma
         int_out[2, i] = w_hat
