@@ -115,7 +115,8 @@ def tree(d: Path) -> dict[str, str]:
 
 
 def test_metric_columns_order():
-    assert metric_columns(2) == [f"{m}_{j}" for m in PER_JOINT for j in (1, 2)] + ["wall_time_s"]
+    assert metric_columns(2) == [f"{m}_{j}" for m in PER_JOINT for j in (1, 2)] + [
+        "wall_time_s", "funnel_exit_time_s"]  # fmt: skip
     assert metric_columns(1)[:2] == ["rmse_1", "max_abs_error_1"]
 
 
@@ -580,7 +581,8 @@ def test_a_store_with_one_row_is_ours_and_an_n_dof_of_1_reads(tmp_path):
         con.execute("UPDATE study SET n_dof = 1")
     with Store(out, create=False) as st:
         assert st.info()["n_dof"] == 1
-        assert metric_columns(1) == [c for c in st.rows()[0] if c[-2:] == "_1"] + ["wall_time_s"]
+        assert metric_columns(1) == [c for c in st.rows()[0] if c[-2:] == "_1"] + [
+            "wall_time_s", "funnel_exit_time_s"]  # fmt: skip
 
 
 def test_result_row_writes_none_for_values_that_do_not_exist(tmp_path):
@@ -605,10 +607,11 @@ def test_result_row_writes_none_for_values_that_do_not_exist(tmp_path):
             v = float(m[name][j])
             assert row[f"{name}_{j + 1}"] == (v if math.isfinite(v) else None)
     assert row["wall_time_s"] == float(res.wall_time_s)
+    assert row["funnel_exit_time_s"] is None  # no funnel: the proposed law
     assert result_row(res, 3)["rmse_1"] == row["rmse_1"]  # the scenario parsed from the result
     fake = SimpleNamespace(**{k: getattr(res, k) for k in ("t", "q", "q_ref", "tau_cmd",
                                                             "tau_applied", "status", "message",
-                                                            "t_stop")},
+                                                            "t_stop", "internals")},
                            wall_time_s=float("nan"), scenario=sc)  # fmt: skip
     assert result_row(fake, 3, sc)["wall_time_s"] is None
     fake.wall_time_s = None

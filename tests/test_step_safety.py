@@ -540,9 +540,11 @@ def _per_joint(ctrl, n):
 @pytest.mark.parametrize("name", list(REGISTRY))
 def test_kernels_are_generic_in_n_dof(name, n):
     """With a diagonal nominal model every law is joint by joint, so an n-joint step equals n
-    1-joint steps, over samples that pass the start-up branches (TDE history, GNTSMC's t = 0)."""
+    1-joint steps, over samples that pass the start-up branches (TDE history, GNTSMC's t = 0).
+    ``scheduled_tde`` only below its limits: at a limit it scales every joint's step together
+    (by design: its saturation is for a coupled J_bar, tests/test_scheduled.py)."""
     ctrl, upd = _per_joint(REGISTRY[name](), n)
-    tau_max = np.linspace(5.0, 50.0, n)
+    tau_max = np.linspace(5.0, 50.0, n) * (1e6 if name == "scheduled_tde" else 1.0)
     full = ctrl.make_step(n, sample_time=1e-3, tau_max=tau_max)
     singles = []
     for i in range(n):
