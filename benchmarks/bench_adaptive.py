@@ -24,12 +24,11 @@ import numpy as np
 from _common import add_json_argument, print_header, verdict, write_json
 
 
-def accuracy() -> dict:
-    import tdsmc
+def accuracy_cases():
+    """``(robot, tag, scenario)`` of the accuracy targets (module docstring): the FARA AT2's
+    paper scenario, the Panda and the UR5 with 10 % heavier links, each ideal and sensed."""
     from tdsmc.scenario import Scenario
 
-    out = {}
-    names = ("proposed", "adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")
     for robot in ("fara_at2", "panda", "ur5"):
         sc = Scenario.for_robot(robot)
         if robot != "fara_at2":
@@ -37,19 +36,28 @@ def accuracy() -> dict:
                                     "uncertainty.link_inertia_scale": 1.1})  # fmt: skip
         sensed = sc.with_overrides({"sensors.encoder_counts_per_rev": 2**20,
                                     "sensors.velocity_source": "finite_difference"})  # fmt: skip
-        for tag, s in (("ideal", sc), ("sensors", sensed)):
-            row = {}
-            for name in names:
-                r = tdsmc.simulate(s, name)
-                m = r.metrics()
-                row[name] = {"status": r.status, "rmse_worst": float(np.max(r.rmse)),
-                             "funnel_left": m.get("funnel_left")}  # fmt: skip
-            base = row["proposed"]["rmse_worst"]
-            print(f"{robot:9s} {tag:8s} " + "  ".join(
-                f"{n} {row[n]['rmse_worst']:.3g} ({row[n]['rmse_worst'] / base:.2f}x)"
-                + (f" funnel left: {row[n]['funnel_left']}" if n == "ppc" else "")
-                for n in names))  # fmt: skip
-            out[f"{robot}/{tag}"] = row
+        yield robot, "ideal", sc
+        yield robot, "sensors", sensed
+
+
+def accuracy() -> dict:
+    import tdsmc
+
+    out = {}
+    names = ("proposed", "adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")
+    for robot, tag, s in accuracy_cases():
+        row = {}
+        for name in names:
+            r = tdsmc.simulate(s, name)
+            m = r.metrics()
+            row[name] = {"status": r.status, "rmse_worst": float(np.max(r.rmse)),
+                         "funnel_left": m.get("funnel_left")}  # fmt: skip
+        base = row["proposed"]["rmse_worst"]
+        print(f"{robot:9s} {tag:8s} " + "  ".join(
+            f"{n} {row[n]['rmse_worst']:.3g} ({row[n]['rmse_worst'] / base:.2f}x)"
+            + (f" funnel left: {row[n]['funnel_left']}" if n == "ppc" else "")
+            for n in names))  # fmt: skip
+        out[f"{robot}/{tag}"] = row
     return out
 
 

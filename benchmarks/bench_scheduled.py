@@ -6,8 +6,8 @@ arms, and the cost of a step.
 
 1. Accuracy (not timed), the cases of benchmarks/bench_adaptive.py: the Panda and the UR5 on
    their default 20 s tasks with 10 % heavier links and the default disturbance, the FARA AT2
-   on the paper's scenario; ideal sensing and with sensors (a 2^20-count encoder, velocity by
-   finite differences). Worst-joint RMSE over 2-20 s of ``proposed`` (the robot's default gains
+   on the paper's scenario (``bench_adaptive.accuracy_cases``); ideal sensing and with sensors
+   (a 2^20-count encoder, velocity by finite differences). Worst-joint RMSE over 2-20 s of ``proposed`` (the robot's default gains
    and J_bar) and of ``scheduled_tde`` with the same gains, for beta = 0.3, 0.5, 0.7 (the
    default) and 1. Targets (issue): 10x below the constant law on the Panda and the UR5; on
    the FARA AT2 no worse than 1.2x.
@@ -29,8 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from _common import add_json_argument, print_header, verdict, write_json
+from bench_adaptive import accuracy_cases
 
 BETAS = (0.3, 0.5, 0.7, 1.0)
+
+
+def _rmse(r) -> float | None:
+    """The worst joint's RMSE, None when the run did not give one (diverged: JSON is strict)."""
+    w = float(np.max(r.rmse))
+    return w if np.isfinite(w) else None
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _rmse(r) -> float | None:
@@ -63,7 +71,7 @@ def accuracy() -> dict:
     from tdsmc.resolve import controller_for
 
     out = {}
-    for robot, tag, sc in _cases():
+    for robot, tag, sc in accuracy_cases():
         base = tdsmc.simulate(sc, "proposed")
         b = float(np.max(base.rmse))
         row = {"proposed": {"status": base.status, "rmse_worst": b}}

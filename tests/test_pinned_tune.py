@@ -11,7 +11,6 @@ closed-form stand-in (``fake_sims``) where only the bookkeeping around them is u
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import math
 import os
@@ -23,6 +22,7 @@ import numpy as np
 import pytest
 
 import tdsmc
+from _study_texts import tree
 from tdsmc import tune as T
 from tdsmc.controllers import PAPER_CONTROLLERS, REGISTRY, ControllerError
 from tdsmc.scenario.errors import _show
@@ -68,17 +68,6 @@ def install_fake_sims(monkeypatch) -> list[int]:
 @pytest.fixture
 def fake_sims(monkeypatch):
     return install_fake_sims(monkeypatch)
-
-
-def tree(d: Path) -> dict[str, str]:
-    out = {}
-    for root, dirs, files in os.walk(d):
-        for x in dirs:
-            out[os.path.relpath(os.path.join(root, x), d)] = "dir"
-        for x in files:
-            p = os.path.join(root, x)
-            out[os.path.relpath(p, d)] = hashlib.sha256(Path(p).read_bytes()).hexdigest()
-    return out
 
 
 # ------------------------------------------------------------------------------ conditions

@@ -181,7 +181,8 @@ class ControllerParams(BaseModel):
     #: True when the law uses the nominal model (J0, V0, G0)
     uses_model: ClassVar[bool] = False
     #: which nominal terms the simulator passes when ``uses_model``: ``"full"`` (``M0 = J0``,
-    #: ``h0 = V0 qd + G0``) or ``"gravity"`` (``M0 = 0``, ``h0 = G0``)
+    #: ``h0 = V0 qd + G0``), ``"gravity"`` (``M0 = 0``, ``h0 = G0``) or ``"inertia"``
+    #: (``M0 = J0``, ``h0 = 0``)
     model_terms: ClassVar[str] = "full"
     #: names of the per-joint internal signals the kernel writes, in order
     internals: ClassVar[tuple[str, ...]] = ()

@@ -108,7 +108,8 @@ class ScheduledTDEParams(ProposedParams):
     scaling on other arms) with the TDE gain ``J_bar(q) = beta M0(q)`` (module docstring)."""
 
     name: ClassVar[str] = "scheduled_tde"
-    uses_model: ClassVar[bool] = True  # M0 only: h0 is computed by the loop but not used
+    uses_model: ClassVar[bool] = True
+    model_terms: ClassVar[str] = "inertia"  # M0 only: the loop skips the bias and gravity
 
     beta: float = Field(
         0.7,

@@ -77,6 +77,8 @@ def prepare(scenario, controller: ControllerParams, ref=None, substeps=None) -> 
         scales = np.array([u.inertia_scale, u.coriolis_scale, u.gravity_scale], dtype=np.float64)
     if controller.model_terms == "gravity":  # M0 = 0, h0 = G0 (0 * x is exactly 0 or -0)
         scales = np.array([0.0, 0.0, scales[2]])
+    elif controller.model_terms == "inertia":  # M0 = s_M M, h0 = 0 (no RNEA in the loop)
+        scales = np.array([scales[0], 0.0, 0.0])
     plant_before = None
     if tb.robot_kind == "fara_at2":
         plant_model = nominal_data = tb.fara_rp

@@ -90,7 +90,8 @@ def nominal_model_tree(scales, data, q, qd, M0, h0):
     """:func:`nominal_model` for any arm: ``M0 = s_M M(q)`` (CRBA), ``h0 = s_C C(q, qd) qd +
     s_G G(q)`` (two RNEA passes: the bias and the gravity) from the compiled tree of
     :mod:`tdsmc.robots.rbd`; ``data = (rb, work, scratch)`` (:func:`tdsmc.plant.tree_plant_data`
-    of the nominal model). A zero scale skips its term (``model_terms = "gravity"``)."""
+    of the nominal model). A zero scale skips its term (``model_terms = "gravity"``; with
+    ``"inertia"`` both RNEA passes are skipped and ``h0 = 0``)."""
     rb = data[0]
     work = data[1]
     sc = data[2]
@@ -105,6 +106,10 @@ def nominal_model_tree(scales, data, q, qd, M0, h0):
         for i in range(n):
             for j in range(n):
                 M0[i, j] = 0.0
+    if s_c == 0.0 and s_g == 0.0:
+        for i in range(n):
+            h0[i] = 0.0
+        return
     g = sc[0]
     _rbd.gravity_into(rb, q, g, work)
     if s_c != 0.0:
