@@ -2,7 +2,7 @@
 against the constant-J_bar law: accuracy, the choice of its default ``beta``, the corpus of
 arms, and the cost of a step.
 
-    python benchmarks/bench_scheduled.py [--skip-corpus] [--json]
+    python benchmarks/bench_scheduled.py [--skip-corpus] [--skip-accuracy] [--json]
 
 1. Accuracy (not timed), the cases of benchmarks/bench_adaptive.py: the Panda and the UR5 on
    their default 20 s tasks with 10 % heavier links and the default disturbance, the FARA AT2
@@ -16,10 +16,13 @@ arms, and the cost of a step.
 2. The corpus of docs/robots.md (tests/_corpus.py: each arm as a user takes it, 2 s default
    task, RMSE over 1-2 s, closed-form plant): ``ctc``, ``proposed``, ``scheduled_tde`` and
    ``adaptive_scheduled`` with default settings. Target: 1e-3 rad wherever ``ctc`` tracks to 2e-2.
-3. Step cost: the compiled kernels alone on ready arrays (median of N calls), ``scheduled_tde``
-   and ``adaptive_scheduled`` against ``proposed`` on the paper's robot and on the Panda; ``scheduled_tde`` needs the
-   inertia matrix of the measured configuration, so its figure is also given with one CRBA
-   (``tdsmc.robots.rbd.crba_into``) added, as the loop does it. Target: at most 1.5x.
+3. What limits the sensed runs: the Panda and the UR5 (10 % heavier links) with a 2^20- and a
+   2^28-count encoder, the velocity by finite differences or measured exactly: ``proposed``
+   and ``scheduled_tde``, worst-joint RMSE, and the encoder's own floor, one count / sqrt(12)
+   (the RMS of a uniform quantisation error).
+4. The cost of a step is measured with every other controller by
+   ``benchmarks/bench_controller_cost.py`` (the loop's controller sample replayed from a
+   compiled loop, the inertia matrix included; docs/adaptive.md section 5).
 """
 
 from __future__ import annotations
@@ -142,66 +145,46 @@ def corpus() -> dict:
     return res
 
 
-def step_cost(calls: int) -> dict:
-    from bench_step import per_call
-    from tdsmc.reference import make_reference
-    from tdsmc.resolve import controller_for
-    from tdsmc.robots import rbd
-    from tdsmc.scenario import Scenario
+#: (counts per revolution, velocity source) of the sensing-floor runs
+FLOOR_SENSING = ((2**20, "finite_difference"), (2**20, "measured"), (2**28, "finite_difference"),
+                 (2**28, "measured"))  # fmt: skip
 
-    res = {}
-    for robot in ("fara_at2", "panda"):
-        sc = Scenario.for_robot(robot)
-        ref = make_reference(sc)
-        n, K, tau_max = sc.n_dof, sc.time.sample_time_s, sc.tau_max_array()
-        k = 1000
-        q = ref.q[k] + 1e-3 * np.sin(np.arange(n))
-        qd = ref.qd[k] + 1e-2 * np.cos(np.arange(n))
-        r = (ref.q[k].copy(), ref.qd[k].copy(), ref.qdd[k].copy())
-        info = sc.robot_info()
-        rb, work = info.rbd.arrays(), rbd.make_work(info.rbd)
-        M0 = np.empty((n, n))
-        rbd.crba_into(rb, np.ascontiguousarray(q), M0, work)
-        h0 = np.zeros(n)
-        row = {}
-        for ctrl in (controller_for(sc, "proposed"), controller_for(sc, "scheduled_tde"),
-                     controller_for(sc, "adaptive_scheduled")):
-            kern = type(ctrl).kernel
-            p = ctrl.pack(n, K, tau_max)
-            st = ctrl.init(n)
-            tau, io = np.empty(n), np.empty((len(ctrl.internals), n))
-            for j in range(6):
-                kern(p, st, j * K, q, qd, *r, M0, h0, tau, io)
-            t_k = float(np.median(per_call(lambda: kern(p, st, 1.0, q, qd, *r, M0, h0, tau, io), calls)))  # noqa: B023
-            row[ctrl.name] = t_k
-        t_m = float(np.median(per_call(lambda: rbd.crba_into(rb, q, M0, work), calls)))  # noqa: B023
-        row["crba"] = t_m
-        row["ratio_kernel"] = row["scheduled_tde"] / row["proposed"]
-        row["ratio_with_crba"] = (row["scheduled_tde"] + t_m) / row["proposed"]
-        row["ratio_adaptive_kernel"] = row["adaptive_scheduled"] / row["proposed"]
-        row["ratio_adaptive_with_crba"] = (row["adaptive_scheduled"] + t_m) / row["proposed"]
-        res[robot] = row
-        print(f"{robot:9s} kernel: proposed {row['proposed'] * 1e9:6.0f} ns, scheduled_tde "
-              f"{row['scheduled_tde'] * 1e9:6.0f} ns ({row['ratio_kernel']:.2f}x); one CRBA "
-              f"{t_m * 1e9:6.0f} ns: with it {row['ratio_with_crba']:.2f}x (target <= 1.5x) "
-              f"{verdict(row['ratio_with_crba'] <= 1.5)}")  # fmt: skip
-        print(f"{robot:9s} kernel: adaptive_scheduled {row['adaptive_scheduled'] * 1e9:6.0f} ns "
-              f"({row['ratio_adaptive_kernel']:.2f}x); with the CRBA "
-              f"{row['ratio_adaptive_with_crba']:.2f}x {verdict(row['ratio_adaptive_with_crba'] <= 1.5)}")  # fmt: skip
-    return res
+
+def sensing_floor() -> dict:
+    import tdsmc
+
+    out = {}
+    for robot, tag, sc in accuracy_cases():
+        if robot == "fara_at2" or tag != "ideal":
+            continue
+        for counts, vel in FLOOR_SENSING:
+            s = sc.with_overrides({"sensors.encoder_counts_per_rev": counts,
+                                   "sensors.velocity_source": vel})  # fmt: skip
+            row = {"counts_per_rev": counts, "velocity_source": vel,
+                   "count_rms_rad": 2.0 * np.pi / counts / np.sqrt(12.0)}  # fmt: skip
+            for c in ("proposed", "scheduled_tde"):
+                r = tdsmc.simulate(s, c)
+                row[c] = {"status": r.status, "rmse_worst": _rmse(r),
+                          "worst_joint": int(np.argmax(r.rmse)) + 1}  # fmt: skip
+            key = f"{robot}/2^{int(round(np.log2(counts)))}/{vel}"
+            out[key] = row
+            print(f"{key:34s} proposed {_fmt(row['proposed']['rmse_worst'])}  scheduled_tde "
+                  f"{_fmt(row['scheduled_tde']['rmse_worst'])}  one count / sqrt(12) "
+                  f"{row['count_rms_rad']:.2g}", flush=True)  # fmt: skip
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--calls", type=int, default=20000, help="timed calls per step figure")
     ap.add_argument("--skip-corpus", action="store_true", help="not the corpus of arms")
     ap.add_argument("--skip-accuracy", action="store_true", help="not the three bundled arms")
     add_json_argument(ap, "bench_scheduled")
     args = ap.parse_args()
     print_header("bench_scheduled: J_bar(q) = beta M0(q) against the constant-J_bar law")
-    out = {"step": step_cost(args.calls)}
+    out = {}
     if not args.skip_accuracy:
         out["accuracy"] = accuracy()
+        out["sensing_floor"] = sensing_floor()
     if not args.skip_corpus:
         out["corpus"] = corpus()
     write_json(args, "bench_scheduled", out)

@@ -26,13 +26,13 @@ def _g(x) -> str:
 
 def block(data: dict) -> str:
     fig = data["figures"]
-    acc, corpus, step = fig["accuracy"], fig["corpus"], fig["step"]
+    acc, corpus = fig["accuracy"], fig["corpus"]
     betas = [k for k in next(iter(acc.values())) if k.startswith("beta=")]
     lines = [
         f"Measured by `python benchmarks/bench_scheduled.py` on {data['cpu']} "
         f"({data['logical_cpus']} logical CPUs; 1/5/15-min load average "
         f"{data['machine'][-1].split(': ', 1)[1].split(' (')[0]} at the start: the RMSE does not "
-        "depend on the machine, the step times do); written here by "
+        "depend on the machine); written here by "
         "`python scripts/scheduled_doc.py`.",
         "",
         "Worst-joint RMSE (rad, 2-20 s) of the constant-J_bar law and of `scheduled_tde` with its "
@@ -68,6 +68,28 @@ def block(data: dict) -> str:
                              f" / {v['beta_mean_window']:.2f})" if v["gain"] else "diverged")  # fmt: skip
             lines.append(f"| {case} | {row[layers[0]]['beta_max_bound']:.4g} | "
                          + " | ".join(cells) + " |")  # fmt: skip
+    floor = fig.get("sensing_floor")
+    if floor:
+        lines += [
+            "",
+            "What limits the sensed runs (the Panda and the UR5 with 10 % heavier links, the "
+            "default disturbance): worst-joint RMSE (and its joint) with a 2^20- and a 2^28-count "
+            "encoder, the velocity by finite differences of the measured position or measured "
+            "exactly; the last column is the encoder's own floor, one count / sqrt(12) (the RMS "
+            "of a uniform quantisation error):",
+            "",
+            "| case | `proposed` | `scheduled_tde` (constant / scheduled) | one count / sqrt(12) |",
+            "|---|---:|---:|---:|",
+        ]
+        for case, row in floor.items():
+            a, b = row["proposed"], row["scheduled_tde"]
+            cell_a = (f"{_g(a['rmse_worst'])} (joint {a['worst_joint']})"
+                      if a["status"] == "ok" else a["status"])  # fmt: skip
+            cell_b = (f"{_g(b['rmse_worst'])} (joint {b['worst_joint']}; "
+                      f"{a['rmse_worst'] / b['rmse_worst']:.2f}x)"
+                      if b["status"] == "ok" and a["status"] == "ok" else b["status"])  # fmt: skip
+            lines.append(f"| {case.replace('_', ' ')} | {cell_a} | {cell_b} | "
+                         f"{row['count_rms_rad']:.2g} |")  # fmt: skip
     laws = [c for c in ("ctc", "proposed", "scheduled_tde", "adaptive_scheduled")
             if all(c in r for r in corpus["arms"].values() if "refused" not in r)]  # fmt: skip
     lines += [
@@ -98,23 +120,9 @@ def block(data: dict) -> str:
               if corpus["missed_adaptive_scheduled"] else ".")
            if "met_adaptive_scheduled" in corpus else ""),
         "",
-        "Step cost (compiled kernel alone on ready arrays, median; the loop also computes the "
-        "inertia matrix, one CRBA)"
-        + (f", measured separately (`--skip-accuracy --skip-corpus`; "
-           f"{data['step_machine'][-1].split(': ', 1)[1].split(' (')[0]} load average)"
-           if "step_machine" in data else "") + ":",
-        "",
-        "| robot | `proposed` | `scheduled_tde` | `adaptive_scheduled` | CRBA | ratio, kernel "
-        "(scheduled / adaptive) | ratio, with the CRBA (scheduled / adaptive) |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "The cost of a step, with the inertia matrix these laws need: section 5's table "
+        "(`benchmarks/bench_controller_cost.py`).",
     ]
-    for robot, r in step.items():
-        a = r.get("adaptive_scheduled")
-        lines.append(f"| {robot} | {r['proposed'] * 1e9:.0f} ns | {r['scheduled_tde'] * 1e9:.0f} ns | "
-                     + (f"{a * 1e9:.0f} ns" if a else "") + f" | {r['crba'] * 1e9:.0f} ns | "
-                     f"{r['ratio_kernel']:.2f} / {r.get('ratio_adaptive_kernel', float('nan')):.2f} | "
-                     f"{r['ratio_with_crba']:.2f} / "
-                     f"{r.get('ratio_adaptive_with_crba', float('nan')):.2f} |")  # fmt: skip
     return "\n".join(lines)
 
 

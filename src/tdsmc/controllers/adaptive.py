@@ -228,7 +228,14 @@ def _project(j_new, lo, hi, j_old):
 @njit_inline
 def funnel(t, rho0, rho_inf, lam):
     """``(rho, rho', rho'')`` of ``rho(t) = (rho0 - rho_inf) exp(-lam t) + rho_inf``."""
-    d = (rho0 - rho_inf) * math.exp(-lam * t)
+    return funnel_decayed(math.exp(-lam * t), rho0, rho_inf, lam)
+
+
+@njit_inline
+def funnel_decayed(decay, rho0, rho_inf, lam):
+    """:func:`funnel` with ``decay = exp(-lam t)`` given (the kernel computes it once per
+    sample for the joints that share ``lam``)."""
+    d = (rho0 - rho_inf) * decay
     return d + rho_inf, -lam * d, lam * lam * d
 
 
@@ -282,6 +289,8 @@ def adaptive_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out,
     k = state[6 * n]
     se = 6 * n + 1
     n_int = int_out.shape[0]
+    lam_last = math.nan  # exp(-lam t) is computed once for the joints that share lam
+    decay = 0.0
     for i in range(n):
         jb = state[se + SE_J * n + i]
         kappa = state[se + SE_KAPPA * n + i]
@@ -294,8 +303,12 @@ def adaptive_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out,
         rho = 0.0
         transformed = False
         if funnel_on:
-            rho, rho_d, rho_dd = funnel(t, p[v + E_RHO0 * n + i], p[v + E_RHOINF * n + i],
-                                        p[v + E_L * n + i])  # fmt: skip
+            lam = p[v + E_L * n + i]
+            if lam != lam_last:
+                decay = math.exp(-lam * t)
+                lam_last = lam
+            rho, rho_d, rho_dd = funnel_decayed(decay, p[v + E_RHO0 * n + i],
+                                                p[v + E_RHOINF * n + i], lam)  # fmt: skip
             if state[se + SE_OUT * n + i] == 0.0:
                 if abs(e) < xi_max * rho:
                     transformed = True

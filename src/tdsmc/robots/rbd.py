@@ -480,6 +480,27 @@ def _force_to_parent_add(work, i, k, d, j):
 
 
 @njit_inline
+def _force_to_parent(work, i, nx, ny, nz, fx, fy, fz):
+    """The force ``(n, f)`` in child ``i``'s frame expressed in its parent's, as
+    :func:`_force_to_parent_add` computes it: ``f_p = T f``, ``n_p = T n + p x f_p``."""
+    t0, t1, t2 = work[i, _T], work[i, _T + 1], work[i, _T + 2]
+    t3, t4, t5 = work[i, _T + 3], work[i, _T + 4], work[i, _T + 5]
+    t6, t7, t8 = work[i, _T + 6], work[i, _T + 7], work[i, _T + 8]
+    px = t0 * fx + t1 * fy + t2 * fz
+    py = t3 * fx + t4 * fy + t5 * fz
+    pz = t6 * fx + t7 * fy + t8 * fz
+    cx, cy, cz = _cross(work[i, _P], work[i, _P + 1], work[i, _P + 2], px, py, pz)
+    return (
+        t0 * nx + t1 * ny + t2 * nz + cx,
+        t3 * nx + t4 * ny + t5 * nz + cy,
+        t6 * nx + t7 * ny + t8 * nz + cz,
+        px,
+        py,
+        pz,
+    )
+
+
+@njit_inline
 def _rigid_times(rb, i, wx, wy, wz, vx, vy, vz):
     """Body ``i``'s spatial rigid inertia (m, h, I about its origin, from the model table) times
     the motion (w, v) -> force (n, f): ``n = I w + h x v``, ``f = m v - h x w``.
@@ -691,6 +712,10 @@ def crba_in_work(rb, work, M_out):
     """CRBA: ``M_out[0:n, 0:n] = M(q)`` (both triangles) at ``q`` = the ``WORK_Q`` column."""
     n = rb.shape[0]
     _joint_transforms(rb, work)
+    # the walks below write the diagonal and every (body, ancestor) pair; the others are zero
+    for i in range(n):
+        for j in range(n):
+            M_out[i, j] = 0.0
     for i in range(n):
         work[i, _IA] = rb[i, MASS_COL]
         for a in range(3):
@@ -725,35 +750,23 @@ def crba_in_work(rb, work, M_out):
         M_out[i, i] = (
             ax * work[i, k] + ay * work[i, k + 1] + az * work[i, k + 2] + rb[i, ARMATURE_COL]
         )
-        # walk up the chain carrying F in the _U slot
-        for a in range(6):
-            work[i, _U + a] = work[i, _F + a]
+        # walk up the chain carrying F = (n, f), expressed in each ancestor's frame in turn
+        n0, n1, n2 = work[i, _F], work[i, _F + 1], work[i, _F + 2]
+        g0, g1, g2 = work[i, _F + 3], work[i, _F + 4], work[i, _F + 5]
         j = i
         while rb[j, PARENT_COL] >= 0.0:
             p = int(rb[j, PARENT_COL])
-            for a in range(6):
-                work[p, _UU + 1 + a] = 0.0  # scratch: _UU+1 .. _UU+6 (inside the _A slot)
-            _force_to_parent_add(work, j, _U, p, _UU + 1)
-            for a in range(6):
-                work[p, _U + a] = work[p, _UU + 1 + a]
+            n0, n1, n2, g0, g1, g2 = _force_to_parent(work, j, n0, n1, n2, g0, g1, g2)
             j = p
             bx, by, bz = rb[j, AXIS_COL], rb[j, AXIS_COL + 1], rb[j, AXIS_COL + 2]
-            k = _U if rb[j, KIND_COL] != _PR else _U + 3
-            v = bx * work[p, k] + by * work[p, k + 1] + bz * work[p, k + 2]
+            if rb[j, KIND_COL] != _PR:
+                v = bx * n0 + by * n1 + bz * n2
+            else:
+                v = bx * g0 + by * g1 + bz * g2
             M_out[i, j] = v
             M_out[j, i] = v
         if rb[i, PARENT_COL] >= 0.0:
             _composite_to_parent_add(work, i, int(rb[i, PARENT_COL]))
-    # non-ancestor pairs are zero
-    for i in range(n):
-        for j in range(i):
-            # j < i: j is an ancestor of i or not
-            a = i
-            while a > j:
-                a = int(rb[a, PARENT_COL])
-            if a != j:
-                M_out[i, j] = 0.0
-                M_out[j, i] = 0.0
 
 
 @njit
