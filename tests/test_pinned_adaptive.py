@@ -171,6 +171,52 @@ def test_sliding_law_step():
         assert (Jn != Jb).any()
 
 
+def test_sliding_law_step_inside_its_clip_and_its_box():
+    """With a large regularisation the rate ``r`` is inside (-1, 1) and the new J_bar inside its
+    box on every joint, so the step's value itself is checked (the case above clips both)."""
+    k, q, qd, qr, qdr, qddr, gam, dtau = PROPOSED_CASES[3]
+    prm = AdaptiveSlidingParams(j_rate=0.2, j_excitation=1e5, **_box())
+    st = _ext_state(prm, 7, gam, dtau)
+    tau, st2, io = _run_kernel(A.adaptive_kernel, prm.pack(3, K, TMAX), st, 0.1, q, qd, qr, qdr,
+                               qddr, 6)  # fmt: skip
+    Jb = np.array(prm.J_bar)
+    u = (tau - io[2]) / Jb
+    r = -io[0] * u / (K * (1e5 + u * u))
+    assert (np.abs(r) < 1.0).all() and (np.abs(r) > 1e-3).all()
+    want = Jb * (1.0 + 0.2 * r)
+    assert ((want > prm.J_min) & (want < prm.J_max)).all()
+    np.testing.assert_allclose(st2[19 + 3 * A.SE_J : 22 + 3 * A.SE_J], want, rtol=1e-12)
+
+
+def test_the_torque_history_moves_by_one_sample():
+    """After a sample, tau_(k-2) is the old tau_(k-1) and tau_(k-1) the one this sample read
+    (the applied torque by default, the commanded one under tde_torque = "commanded"): law 1's
+    torque difference of the next sample is built from them."""
+    k, q, qd, qr, qdr, qddr, gam, dtau = PROPOSED_CASES[3]
+    tau2 = np.array([7.0, -9.0, 1.5])
+    for mode, tau_1 in (("applied", HIST["tausat"]), ("commanded", HIST["tau"])):
+        prm = AdaptiveTDEParams(tde_torque=mode, **_box())
+        st = _ext_state(prm, 6, gam, dtau, tau2=tau2, tau3=np.array([1.0, 2.0, 3.0]))
+        _, st2, _ = _run_kernel(A.adaptive_kernel, prm.pack(3, K, TMAX), st, 0.1, q, qd, qr,
+                                qdr, qddr, 6)  # fmt: skip
+        np.testing.assert_array_equal(st2[19 + 3 * A.SE_TAU3 : 22 + 3 * A.SE_TAU3], tau2)
+        np.testing.assert_array_equal(st2[19 + 3 * A.SE_TAU2 : 22 + 3 * A.SE_TAU2], tau_1)
+
+
+@pytest.mark.parametrize("cls", [AdaptiveTDEParams, AdaptiveSlidingParams, AdaptiveGainParams,
+                                 PPCParams])  # fmt: skip
+def test_every_float_setting_refuses_a_non_finite_value_as_such(cls):
+    """NaN and +-inf are refused as not finite, with the field named, whatever its range (a
+    range check alone would let inf through a one-sided bound, or name the wrong fault)."""
+    own = [n for n, f in cls.model_fields.items()
+           if f.annotation is float and n not in ProposedParams.model_fields]  # fmt: skip
+    assert {"j_rate", "j_min_ratio", "j_max_ratio", "gain_rate", "gain_leak"} <= set(own)
+    for name in own:
+        for bad in (math.nan, math.inf, -math.inf):
+            with pytest.raises(ControllerError, match=rf"{cls.__name__}\.{name}: got .*; expected a finite number"):
+                cls(**{name: bad})
+
+
 def test_projection():
     pj = py(A._project)
     assert pj(0.5, 0.1, 1.0, 0.3) == 0.5
