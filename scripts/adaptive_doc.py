@@ -1,10 +1,14 @@
-"""Write the two measured tables of docs/adaptive.md section 5: the accuracy of the extended
-laws against the constant-J_bar law, from benchmarks/results/bench_adaptive.json (``python
-benchmarks/bench_adaptive.py``), and every registered controller's cost per sample in the
-compiled loop, measured by replaying a recorded run, from
-benchmarks/results/bench_controller_cost.json (``python benchmarks/bench_controller_cost.py``),
-with issue 17's step target (an adaptive variant at most 1.5x the proposed step) judged from
-the figures.
+"""Write the measured blocks of docs/adaptive.md section 5 from the benchmarks' JSON files:
+
+* ``adaptive-accuracy``: the extended laws against the constant-J_bar law, from
+  benchmarks/results/bench_adaptive.json (``python benchmarks/bench_adaptive.py``);
+* ``controller-cost``: every registered controller's cost per sample in the compiled loop,
+  measured by replaying a recorded run, from benchmarks/results/bench_controller_cost.json
+  (``python benchmarks/bench_controller_cost.py``);
+* ``adaptive-corpus``: the corpus of arms, from benchmarks/results/adaptive_corpus.json
+  (``python scripts/adaptive_corpus.py --json benchmarks/results/adaptive_corpus.json``);
+* ``adaptive-targets``: issue 17's targets against every variant, judged here from those three
+  and benchmarks/results/bench_scheduled.json (the scheduled laws, section 7).
 
     python scripts/adaptive_doc.py            # rewrites the blocks between the markers
     python scripts/adaptive_doc.py --check    # exits 1 when the doc differs from the JSONs
@@ -24,7 +28,15 @@ ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "adaptive.md"
 RESULTS = ROOT / "benchmarks" / "results" / "bench_controller_cost.json"
 ACCURACY = ROOT / "benchmarks" / "results" / "bench_adaptive.json"
-KEY, ACC_KEY = "controller-cost", "adaptive-accuracy"
+SCHEDULED = ROOT / "benchmarks" / "results" / "bench_scheduled.json"
+CORPUS = ROOT / "benchmarks" / "results" / "adaptive_corpus.json"
+KEY, ACC_KEY, CORPUS_KEY, GLANCE_KEY = (
+    "controller-cost",
+    "adaptive-accuracy",
+    "adaptive-corpus",
+    "adaptive-targets",
+)
+CTC_TOL, CORPUS_TARGET = 2e-2, 1e-3
 #: the laws of the accuracy table (bench_adaptive.py), the constant-J_bar law first
 ACC_LAWS = ("proposed", "adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")
 #: the variants the target is about, in the order of docs/adaptive.md's sections
@@ -129,24 +141,152 @@ def block(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    return v if isinstance(v, str) else f"{v:.2e}"
+
+
+def _in_scope(row: dict) -> bool:
+    ctc = row.get("runs", {}).get("ctc")
+    return "refused" not in row and isinstance(ctc, float) and ctc <= CTC_TOL
+
+
+def corpus_block(rows: list) -> str:
+    """The corpus table of ``scripts/adaptive_corpus.py --json`` and its verdict."""
+    laws = ACC_LAWS
+    lines = [
+        "| arm | ctc | " + " | ".join(laws) + " | best extended law <= 1e-3 |",
+        "|---|---:|" + "---:|" * len(laws) + "---|",
+    ]
+    missed = []
+    for o in rows:
+        if "refused" in o:
+            lines.append(f"| `{o['arm']}` | refused | " + " | ".join("" for _ in laws) + " | |")
+            continue
+        runs = o["runs"]
+        ext = [runs[c] for c in laws[1:] if isinstance(runs.get(c), float)]
+        verdict = ""
+        if _in_scope(o):
+            best = min(ext) if ext else None
+            ok = best is not None and best <= CORPUS_TARGET
+            verdict = ("yes" if ok else "no") + (
+                f" ({best:.1e})" if best is not None else " (none ran)"
+            )
+            if not ok:
+                missed.append(o["arm"])
+        lines.append(f"| `{o['arm']}` | {_cell(runs.get('ctc'))} | "
+                     + " | ".join(_cell(runs.get(c)) for c in laws) + f" | {verdict} |")  # fmt: skip
+    n = sum(_in_scope(o) for o in rows)
+    lines += [
+        "",
+        f"Arms where `ctc` tracks to {CTC_TOL:g} rad: {n}; one of the four laws above "
+        f"tracks to {CORPUS_TARGET:g} rad or better on {n - len(missed)}"
+        + (f" (not on {', '.join(f'`{m}`' for m in missed)})." if missed else "."),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _corpus_met(rows: list, law: str) -> tuple[int, int]:
+    scope = [o for o in rows if _in_scope(o)]
+    met = [o for o in scope if isinstance(o["runs"].get(law), float)
+           and o["runs"][law] <= CORPUS_TARGET]  # fmt: skip
+    return len(met), len(scope)
+
+
+def targets_block(data: dict) -> str:
+    """Issue 17's targets against every variant, judged from the four JSON files."""
+    from tdsmc.controllers import ScheduledTDEParams
+
+    acc = data["accuracy"]["figures"]["accuracy"]
+    sch = data["scheduled"]["figures"]
+    cost = data["cost"]["figures"]
+    rows = data["corpus"]
+    beta = f"beta={ScheduledTDEParams().beta:g}"
+
+    def ratio(case: str, law: str):
+        if law in ACC_LAWS:
+            a = acc[case]
+            return (
+                a[law]["rmse_worst"] / a["proposed"]["rmse_worst"]
+                if a[law]["status"] == "ok"
+                else None
+            )
+        g = sch["accuracy"][case][beta if law == "scheduled_tde" else law]["gain"]
+        return 1.0 / g if g else None
+
+    def mark(ok: bool) -> str:
+        return "**met**" if ok else "missed"
+
+    header = "| target | " + " | ".join(f"`{a}`" for a in ADAPTIVE) + " |"
+    lines = [header, "|---|" + "---|" * len(ADAPTIVE)]
+    for robot, name in (("panda", "Panda"), ("ur5", "UR5")):
+        cells = []
+        for a in ADAPTIVE:
+            r = ratio(f"{robot}/ideal", a)
+            cells.append("diverged" if r is None else f"{r:.3g}x: {mark(r <= 0.1)}")
+        lines.append(
+            f"| {name}, 10 % heavier links: RMSE <= 0.1x the constant law's | "
+            + " | ".join(cells)
+            + " |"
+        )
+    cells = []
+    for a in ADAPTIVE:
+        r = ratio("fara_at2/ideal", a)
+        cells.append("diverged" if r is None else f"{r:.3g}x: {mark(r <= 1.2)}")
+    lines.append("| FARA AT2, paper scenario: RMSE <= 1.2x | " + " | ".join(cells) + " |")
+    robots = [r for r in cost if isinstance(cost[r], dict)]
+    cells = []
+    for a in ADAPTIVE:
+        w = max(cost[r][a]["ratio"] for r in robots)
+        cells.append(f"{w:.2f}x: {mark(w <= TARGET)}")
+    lines.append(
+        f"| step <= {TARGET}x the proposed step (worst of the three arms) | "
+        + " | ".join(cells)
+        + " |"
+    )
+    left = [c for c, row in acc.items() if row["ppc"].get("funnel_left")]
+    cells = ["" for _ in ADAPTIVE]
+    cells[ADAPTIVE.index("ppc")] = f"left in {len(left)} of {len(acc)} runs: " + mark(not left)
+    lines.append("| prescribed performance: never leaves its funnel | " + " | ".join(cells) + " |")
+    cells = []
+    for a in ADAPTIVE:
+        if a in ACC_LAWS:
+            m, n = _corpus_met(rows, a)
+        else:
+            c = sch["corpus"]
+            m, n = (
+                (c["met"], c["judged"])
+                if a == "scheduled_tde"
+                else (c["met_adaptive_scheduled"], c["judged"])
+            )
+        cells.append(f"{m} of {n}: {mark(m == n)}")
+    lines.append(
+        f"| corpus: <= {CORPUS_TARGET:g} rad where `ctc` tracks to {CTC_TOL:g} | "
+        + " | ".join(cells)
+        + " |"
+    )
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="exit 1 when the doc is out of date")
     args = ap.parse_args()
     text = DOC.read_text(encoding="utf-8")
+    data = {k: json.loads(p.read_text(encoding="utf-8")) for k, p in
+            (("accuracy", ACCURACY), ("scheduled", SCHEDULED), ("cost", RESULTS), ("corpus", CORPUS))}  # fmt: skip
+    blocks = ((ACC_KEY, accuracy_block(data["accuracy"])), (KEY, block(data["cost"])),
+              (CORPUS_KEY, corpus_block(data["corpus"])), (GLANCE_KEY, targets_block(data)))  # fmt: skip
     new = text
-    for key, path, fn in ((ACC_KEY, ACCURACY, accuracy_block), (KEY, RESULTS, block)):
+    for key, body in blocks:
         if f"<!-- {key}:begin" not in text:
             print(f"{DOC}: no <!-- {key}:begin --> ... <!-- {key}:end --> block", file=sys.stderr)
             return 2
-        new = replace_section(new, key, fn(json.loads(path.read_text(encoding="utf-8"))))
-    return check_or_write(
-        DOC,
-        text,
-        new,
-        args.check,
-        "benchmarks/results/bench_adaptive.json and bench_controller_cost.json",
-    )
+        new = replace_section(new, key, body)
+    return check_or_write(DOC, text, new, args.check,
+                          "benchmarks/results/bench_{adaptive,scheduled,controller_cost}.json "
+                          "and adaptive_corpus.json")  # fmt: skip
 
 
 if __name__ == "__main__":

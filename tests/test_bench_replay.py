@@ -61,9 +61,9 @@ def test_a_sensed_or_failed_run_is_refused():
         replay(sc, c, bad, repeats=1)
 
 
-def test_the_documented_step_costs_are_the_benchmarks():
-    """docs/adaptive.md section 5's step-cost table is written from
-    benchmarks/results/bench_controller_cost.json."""
+def test_the_documented_measurements_of_section_5_are_the_benchmarks():
+    """docs/adaptive.md section 5's tables (accuracy, step cost, corpus, the targets at a
+    glance) are written from the benchmarks' JSON files by scripts/adaptive_doc.py."""
     rc = subprocess.run([sys.executable, str(ROOT / "scripts" / "adaptive_doc.py"),
                          "--check"], check=False).returncode  # fmt: skip
     assert rc == 0, "run python scripts/adaptive_doc.py"
