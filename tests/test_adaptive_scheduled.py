@@ -166,6 +166,23 @@ def test_an_interval_that_breaks_the_condition_on_the_true_plant_is_refused_befo
     assert ok.bounds() == (0.7, 0.8333)
 
 
+def test_a_robot_whose_interval_ends_below_beta_is_refused_not_silently_frozen():
+    """With the nominal model 2.5 times the robot as described, ``beta_max M0 <= M`` needs
+    ``beta_max <= 0.4`` < beta = 0.7: beta_hat could never move, so the run is refused before
+    it starts (it would be scheduled_tde under another name); given explicitly, or with the
+    adaptation off, it runs."""
+    sc = Scenario().with_overrides({"uncertainty.inertia_scale": 2.5, "time.duration_s": 0.2,
+                                    "metrics.rmse_window_s": [0.1, 0.2]})  # fmt: skip
+    with pytest.raises(ControllerError) as exc:
+        controller_for(sc, AdaptiveScheduledParams())
+    msg = str(exc.value)
+    assert msg.startswith("AdaptiveScheduledParams.beta_max: got none from the robot above beta = 0.7")
+    assert "beta_max <= 0.3999" in msg and "inertia_scale = 2.5" in msg and "beta_rate = 0" in msg
+    assert controller_for(sc, AdaptiveScheduledParams(beta=0.35)).bounds() == (0.35, pytest.approx(0.3999))
+    assert controller_for(sc, AdaptiveScheduledParams(beta_rate=0.0)).bounds() == (0.7, 0.7)
+    assert controller_for(sc, AdaptiveScheduledParams(beta_max=0.75)).bounds() == (0.7, 0.75)
+
+
 @pytest.mark.parametrize("field, bad", [
     ("beta_rate", -1.0), ("beta_rate", math.nan), ("beta_layer", 0.0), ("beta_layer", -1e-3),
     ("beta_leak", -0.5), ("beta_max_ratio", 2.0), ("beta_max_ratio", 0.0), ("beta_max", 0.5),

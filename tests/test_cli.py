@@ -424,3 +424,24 @@ def test_a_failing_figure_is_exit_1_with_one_message_and_the_old_run_kept(tmp_pa
     assert r.exit_code == 1, r.output
     assert "figure 'figure_x' failed: KeyError" in r.output and "Traceback" not in r.output
     assert not out.exists()
+
+
+def test_simulate_says_whether_the_error_left_the_funnel(tmp_path):
+    """ppc: the console says so (and where), exit 0 (the run itself is right); inside, it says
+    that too; metrics.json holds the same times."""
+    sc = _short(tmp_path)
+    tight = tmp_path / "tight.toml"
+    tight.write_text('controller = "ppc"\n[params]\nrho_inf = 1e-9\nl = 50.0\n')
+    r = runner.invoke(app, ["simulate", "-c", "ppc", "-s", str(sc), "--params", str(tight),
+                            "-o", str(tmp_path / "t"), "--no-animation"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    m = json.loads((tmp_path / "t" / "metrics.json").read_text())
+    assert m["funnel_left"] is True
+    line = next(ln for ln in r.output.splitlines() if ln.startswith("the error left the funnel"))
+    for i, v in enumerate(m["funnel_exit_time_s"]):
+        if v is not None:
+            assert f"joint {i + 1} at {v:.4g} s" in line
+    r = runner.invoke(app, ["simulate", "-c", "ppc", "-s", str(sc), "-o", str(tmp_path / "w"),
+                            "--no-animation"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "the error stayed inside the funnel on every joint" in r.output

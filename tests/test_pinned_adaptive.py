@@ -519,22 +519,33 @@ def r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr):
         gams[i], Ss[i] = g, S
     tau, dua, jd = r_saturate_coupled(M0, prm.beta, tau1, u - acc, TMAX)
     W = tau1 - prm.beta * (M0 @ acc)
-    return tau, tau1 + jd, gams, Ss, W, dua - (u - acc)
+    demand = tau1 + prm.beta * (M0 @ (u - acc))  # the whole step, no joint held, not scaled
+    return tau, tau1 + jd, gams, Ss, W, dua - (u - acc), demand
 
 
+HELD = []  # the cases of the next test where a joint at its limit was held
+
+
+@pytest.mark.parametrize("tausat", [[10.0, -50.0, 3.0], [35.0, -55.0, 3.0], [-35.0, 55.0, -30.0]])
 @pytest.mark.parametrize("case", range(len(PROPOSED_CASES)))
-def test_scheduled_kernel_against_its_equations(case):
+def test_scheduled_kernel_against_its_equations(case, tausat):
+    """Also at the limits: a joint there may be held, and ``tau_demand`` (the last internal,
+    which the saturation metric counts) is still the torque of the whole commanded step."""
     k, q, qd, qr, qdr, qddr, gam, dtau = PROPOSED_CASES[case]
     q, qd, qr, qdr, qddr = map(np.asarray, (q, qd, qr, qdr, qddr))
     prm = ScheduledTDEParams(beta=0.8)
+    assert prm.internals[-1] == "tau_demand"
     M0 = np.array([[0.5, 0.05, 0.02], [0.05, 0.45, -0.03], [0.02, -0.03, 0.25]])
     st = np.zeros(prm.state_size(3))
-    st[:19] = _proposed_state(3, k, HIST["qprev"], HIST["qprev2"], [10.0, -50.0, 3.0],
+    st[:19] = _proposed_state(3, k, HIST["qprev"], HIST["qprev2"], tausat,
                               [12.0, -80.0, 3.0], gam, dtau)  # fmt: skip
     st[19:22] = [0.3, -0.1, 0.0]  # the last sample's acceleration deficit
     tau, st2, io = _run_kernel(SC.scheduled_kernel, prm.pack(3, K, TMAX), st, 0.1, q, qd, qr, qdr,
-                               qddr, 4, M0=M0)  # fmt: skip
-    r_tau, r_cmd, r_g, r_S, r_W, r_x = r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr)
+                               qddr, len(prm.internals), M0=M0)  # fmt: skip
+    r_tau, r_cmd, r_g, r_S, r_W, r_x, r_demand = r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr)
+    np.testing.assert_allclose(io[4], r_demand, rtol=1e-11, atol=1e-9)
+    if not np.allclose(r_cmd, r_demand, rtol=1e-11, atol=1e-9):
+        HELD.append((case, tuple(tausat)))
     np.testing.assert_allclose(tau, r_tau, rtol=1e-9, atol=1e-8)
     np.testing.assert_allclose(io[0], r_S, rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(io[1], r_g, rtol=1e-11, atol=1e-12)
@@ -547,6 +558,11 @@ def test_scheduled_kernel_against_its_equations(case):
     np.testing.assert_array_equal(st2[0:3], q)
     np.testing.assert_array_equal(st2[3:6], st[0:3])
     assert st2[18] == k + 1
+
+
+def test_some_case_above_held_a_joint():
+    """The cases at the limits exercise the held branch of tau_demand (run after them)."""
+    assert HELD, "no case of test_scheduled_kernel_against_its_equations held a joint"
 
 
 @pytest.mark.parametrize("case", range(len(PROPOSED_CASES)))
@@ -564,9 +580,10 @@ def test_scheduled_with_a_diagonal_model_is_the_proposed_law(case, beta):
     tau0, st0, io0 = _run_kernel(PR.proposed_kernel, prop.pack(3, K, big), st, 0.1, q, qd, qr, qdr,
                                  qddr, 4)  # fmt: skip
     tau1, st1, io1 = _run_kernel(SC.scheduled_kernel, sched.pack(3, K, big), sst, 0.1, q, qd, qr,
-                                 qdr, qddr, 4, M0=M0)  # fmt: skip
+                                 qdr, qddr, 5, M0=M0)  # fmt: skip
     np.testing.assert_allclose(tau1, tau0, rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(io1, io0, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(io1[:4], io0, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(io1[4], tau1)  # far from the limits: the demand is the torque
     np.testing.assert_allclose(st1[:19], st0, rtol=1e-10, atol=1e-10)
 
 

@@ -598,3 +598,37 @@ def test_two_workers_and_two_figures_draw_in_a_pool(tmp_path, monkeypatch):
     assert int((tmp_path / "pid_g0").read_text()) == os.getpid()
     E.draw_figures(specs, None, tmp_path / "w1", workers=1)
     assert int((tmp_path / "pid_g1").read_text()) == os.getpid()
+
+
+def test_overview_figure_marks_where_the_error_left_the_funnel():
+    """A ppc run: the exit time (the run's funnel_exit_time_s) is a red line on that joint's
+    error plot and the title says the funnel was left; a joint that stayed inside has none."""
+    res = _fake_result(n=2, rho=True)
+    res.e = res.e.copy()
+    res.e[4:, 0] = 0.5  # joint 1 leaves the 0.1 rad funnel at t = 0.4 s; joint 2 stays inside
+    fig = F.overview_figure(res)
+    ax1, ax2 = fig.axes[0], fig.axes[1]
+    red = [ln for ln in ax1.lines if ln.get_color() == "tab:red"]
+    assert len(red) == 1 and list(red[0].get_xdata()) == [0.4, 0.4]
+    assert "left the funnel at 0.4 s" in [t.get_text() for t in ax1.get_legend().get_texts()]
+    assert not [ln for ln in ax2.lines if ln.get_color() == "tab:red"]
+    assert "completed; the error left the funnel; RMSE" in fig._suptitle.get_text()
+    plt.close(fig)
+    fig = F.overview_figure(_fake_result(n=2, rho=True))  # inside throughout
+    assert "funnel" not in fig._suptitle.get_text()
+    plt.close(fig)
+
+
+def test_a_ppc_run_draws_its_adaptive_row_only_if_J_bar_or_kappa_moved():
+    res = _fake_result(n=2, adaptive=True, rho=True)  # constant J_bar and kappa (ppc's default)
+    fig = F.overview_figure(res)
+    assert len(fig.axes) == 2 * 2
+    plt.close(fig)
+    res.internals["kappa"] = res.internals["kappa"].copy()
+    res.internals["kappa"][5:, 1] = 2.5  # the gain factor moved on joint 2
+    fig = F.overview_figure(res)
+    assert len(fig.axes) == 3 * 2 + 2
+    plt.close(fig)
+    fig = F.overview_figure(_fake_result(n=2, adaptive=True))  # no funnel: always drawn
+    assert len(fig.axes) == 3 * 2 + 2
+    plt.close(fig)

@@ -537,7 +537,7 @@ def test_result_row_writes_none_for_values_that_do_not_exist(tmp_path):
     assert row["wall_time_s"] == float(res.wall_time_s)
     assert row["funnel_exit_time_s"] is None  # no funnel: the proposed law
     assert result_row(res, 3)["rmse_1"] == row["rmse_1"]  # the scenario parsed from the result
-    fake = SimpleNamespace(**{k: getattr(res, k) for k in ("t", "q", "q_ref", "tau_cmd",
+    fake = SimpleNamespace(**{k: getattr(res, k) for k in ("t", "q", "q_ref", "tau_cmd", "tau_demand",
                                                             "tau_applied", "status", "message",
                                                             "t_stop", "internals")},
                            wall_time_s=float("nan"), scenario=sc)  # fmt: skip

@@ -195,3 +195,27 @@ def test_the_documented_measurements_are_the_benchmarks():
     rc = subprocess.run([sys.executable, str(root / "scripts" / "scheduled_doc.py"), "--check"],
                         check=False).returncode  # fmt: skip
     assert rc == 0, "run python scripts/scheduled_doc.py"
+
+
+def test_saturation_is_counted_for_a_law_that_applies_the_limits_itself():
+    """scheduled_tde's torque is within the limits when it leaves the law (coupled
+    saturation), so the saturation metric counts its torque before them, the internal
+    ``tau_demand``: on the paper's start, where the proposed law saturates joint 1 on 6.7 % of
+    the samples, so does this one (it read 0 % before), in ``Result.metrics()`` and in a
+    study's stored row alike."""
+    from tdsmc.studies.store import result_row
+
+    sc = Scenario().with_overrides({"time.duration_s": 1.0, "metrics.rmse_window_s": [0.5, 1.0]})
+    tmax = sc.tau_max_array()
+    prop = tdsmc.simulate(sc, "proposed")
+    for name in ("scheduled_tde", "adaptive_scheduled"):
+        r = tdsmc.simulate(sc, name)
+        assert (np.abs(r.tau_cmd) <= tmax).all()  # the law's output: within the limits
+        share = r.metrics()["saturation_share"]
+        want = np.mean(np.abs(r.internals["tau_demand"]) > tmax, axis=0)
+        np.testing.assert_array_equal(share, want)
+        assert share[0] == prop.metrics()["saturation_share"][0] > 0.05
+        at_limit = np.abs(r.tau_applied[:, 0]) >= tmax[0] * (1 - 1e-12)
+        assert at_limit.mean() == share[0]
+        row = result_row(r, 3, sc)
+        np.testing.assert_array_equal([row[f"saturation_share_{i + 1}"] for i in range(3)], share)

@@ -24,7 +24,8 @@ DEFINITIONS = {
     "energy": "integral over the whole run of tau_applied_i(t)^2 dt (N^2.m^2.s), by the rectangle "
     "rule at the sampling period (the torque is held over each period).",
     "saturation_share": "share of samples whose commanded torque exceeds the actuator limit "
-    "(|tau_cmd_i| > tau_max_i).",
+    "(|tau_cmd_i| > tau_max_i); for a law that applies the limits itself (scheduled_tde, "
+    "adaptive_scheduled) its torque before them, the internal tau_demand.",
 }
 
 

@@ -79,6 +79,14 @@ class Result:
 
     # ---------------------------------------------------------------- derived quantities
     @property
+    def tau_demand(self) -> np.ndarray:
+        """The torque the law asked for before the actuator limits (eq. 33): ``tau_cmd``, or the
+        internal ``tau_demand`` of a law that applies the limits itself (its ``tau_cmd`` is
+        already within them), which the saturation metric counts."""
+        d = self.internals.get("tau_demand")
+        return self.tau_cmd if d is None else d
+
+    @property
     def ok(self) -> bool:
         """True when the run completed (``status == "ok"``)."""
         return self.status == "ok"
@@ -149,7 +157,7 @@ class Result:
                 "chattering_cutoff_hz": sc.metrics.chattering_cutoff_hz,
                 "total_variation_rate": _m.total_variation_rate(self.t, self.tau_applied, t0, t1),
                 "energy": _m.energy(self.t, self.tau_applied, dt=K),
-                "saturation_share": _m.saturation_share(self.tau_cmd, sc.tau_max_array()),
+                "saturation_share": _m.saturation_share(self.tau_demand, sc.tau_max_array()),
                 "wall_time_s": self.wall_time_s,
             }
             if "rho" in self.internals:  # a funnel (ppc): whether and when e left it

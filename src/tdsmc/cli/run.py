@@ -196,6 +196,13 @@ def simulate(
     w0, w1 = m["rmse_window_s"]
     rm = ", ".join("n/a" if v is None else f"{v:.3e}" for v in m["rmse"])
     typer.echo(f"RMSE [rad] over {w0:g}-{w1:g} s: {rm}")
+    if m.get("funnel_left"):  # a prescribed-performance law whose error left its funnel
+        left = ", ".join(f"joint {i + 1} at {v:.4g} s"
+                         for i, v in enumerate(m["funnel_exit_time_s"]) if v is not None)  # fmt: skip
+        typer.secho(f"the error left the funnel (the prescribed performance was not kept): "
+                    f"{left}", fg=typer.colors.YELLOW)  # fmt: skip
+    elif "funnel_left" in m:
+        typer.echo("the error stayed inside the funnel on every joint")
     _say_written(run_dir.final, files)
     if not res.ok:
         typer.secho(

@@ -32,7 +32,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import njit_inline
-from .base import ControllerError, PerJoint, PositiveFloat
+from .base import ControllerError, Number, PerJoint, PositiveFloat
 from .proposed import (
     N_SCALAR,
     N_VEC,
@@ -94,7 +94,7 @@ class ExtendedParams(ProposedParams):
     j_law: ClassVar[str] = "tde"
     internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi", "J_bar", "kappa")
 
-    j_rate: float = Field(
+    j_rate: Number = Field(
         0.0,
         ge=0.0,
         le=1.0,
@@ -104,7 +104,7 @@ class ExtendedParams(ProposedParams):
     j_excitation: PositiveFloat = Field(
         1e-6, description="regularisation of the normalised update, (rad/s^2)^2"
     )
-    j_filter_hz: float = Field(
+    j_filter_hz: Number = Field(
         0.0,
         ge=0.0,
         allow_inf_nan=False,
@@ -112,27 +112,27 @@ class ExtendedParams(ProposedParams):
     )
     J_min: tuple[PositiveFloat, ...] | None = Field(None, min_length=1)
     J_max: tuple[PositiveFloat, ...] | None = Field(None, min_length=1)
-    j_min_ratio: float = Field(
+    j_min_ratio: Number = Field(
         0.5,
         gt=0.0,
         le=1.0,
         allow_inf_nan=False,
         description="J_min = j_min_ratio J_bar when J_min is left to the robot",
     )
-    j_max_ratio: float = Field(
+    j_max_ratio: Number = Field(
         1.5,
         ge=1.0,
         lt=2.0,
         allow_inf_nan=False,
         description="J_max <= j_max_ratio M(q) on the path (< 2: the TDE condition)",
     )
-    gain_rate: float = Field(
+    gain_rate: Number = Field(
         0.0,
         ge=0.0,
         allow_inf_nan=False,
         description="growth rate of kappa outside the boundary layer, 1/s",
     )
-    gain_leak: float = Field(
+    gain_leak: Number = Field(
         1.0,
         ge=0.0,
         allow_inf_nan=False,
@@ -380,8 +380,8 @@ class AdaptiveTDEParams(ExtendedParams):
 
     name: ClassVar[str] = "adaptive_tde"
     j_law: ClassVar[str] = "tde"
-    j_rate: float = Field(0.01, ge=0.0, le=1.0, allow_inf_nan=False)
-    j_filter_hz: float = Field(5.0, ge=0.0, allow_inf_nan=False)
+    j_rate: Number = Field(0.01, ge=0.0, le=1.0, allow_inf_nan=False)
+    j_filter_hz: Number = Field(5.0, ge=0.0, allow_inf_nan=False)
 
 
 class AdaptiveSlidingParams(ExtendedParams):
@@ -390,7 +390,7 @@ class AdaptiveSlidingParams(ExtendedParams):
 
     name: ClassVar[str] = "adaptive_s"
     j_law: ClassVar[str] = "sliding"
-    j_rate: float = Field(0.001, ge=0.0, le=1.0, allow_inf_nan=False)
+    j_rate: Number = Field(0.001, ge=0.0, le=1.0, allow_inf_nan=False)
 
 
 class AdaptiveGainParams(ExtendedParams):
@@ -398,7 +398,7 @@ class AdaptiveGainParams(ExtendedParams):
     (docs/adaptive.md, section 2)."""
 
     name: ClassVar[str] = "adaptive_gain"
-    gain_rate: float = Field(1.0, ge=0.0, allow_inf_nan=False)
+    gain_rate: Number = Field(1.0, ge=0.0, allow_inf_nan=False)
 
 
 class PPCParams(ExtendedParams):

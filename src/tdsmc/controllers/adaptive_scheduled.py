@@ -46,7 +46,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import njit_inline
-from .base import ControllerError, PositiveFloat
+from .base import ControllerError, Number, PositiveFloat
 from .proposed import N_SCALAR, N_VEC, S_K, V_TAUMAX
 from .scheduled import N_SCRATCH, ScheduledTDEParams, scheduled_sample
 from .search import Float, SearchSpace
@@ -63,9 +63,9 @@ class AdaptiveScheduledParams(ScheduledTDEParams):
     docstring). ``beta`` is where ``beta_hat`` starts and what it leaks back to."""
 
     name: ClassVar[str] = "adaptive_scheduled"
-    internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi", "beta")
+    internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi", "beta", "tau_demand")
 
-    beta_rate: float = Field(
+    beta_rate: Number = Field(
         1.0,
         ge=0.0,
         allow_inf_nan=False,
@@ -74,7 +74,7 @@ class AdaptiveScheduledParams(ScheduledTDEParams):
     beta_layer: PositiveFloat = Field(
         0.1, description="boundary layer ||S||_inf <= beta_layer, rad/s"
     )
-    beta_leak: float = Field(
+    beta_leak: Number = Field(
         1.0,
         ge=0.0,
         allow_inf_nan=False,
@@ -84,7 +84,7 @@ class AdaptiveScheduledParams(ScheduledTDEParams):
     beta_max: PositiveFloat | None = Field(
         None, description="upper bound (None: the robot's, from beta_max_ratio)"
     )
-    beta_max_ratio: float = Field(
+    beta_max_ratio: Number = Field(
         1.0,
         gt=0.0,
         lt=2.0,
@@ -155,7 +155,8 @@ def adaptive_scheduled_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0
                               int_out):  # fmt: skip
     """One sample: :func:`~tdsmc.controllers.scheduled.scheduled_sample` with ``J = beta_hat
     M0(q)``, ``beta_hat`` from the state, then its update (:func:`beta_update`). Internals
-    written: S, gamma, W_hat, Psi and beta (the value used at this sample, on every joint)."""
+    written: S, gamma, W_hat, Psi, beta (the value used at this sample, on every joint) and
+    tau_demand (the torque before the limits)."""
     n = q.shape[0]
     o = N_VEC * n + N_SCALAR
     x = o + 1

@@ -38,6 +38,9 @@ def _a_number(value):
 
 PositiveFloat = Annotated[float, BeforeValidator(_a_number), Field(gt=0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, BeforeValidator(_a_number), Field(allow_inf_nan=False)]
+#: a plain number setting (its range given by the field): ``True`` and strings are refused, as
+#: for every other number of a controller
+Number = Annotated[float, BeforeValidator(_a_number)]
 #: a gain that is either one number for every joint or one per joint
 PerJoint = PositiveFloat | Annotated[tuple[PositiveFloat, ...], Field(min_length=1)]
 

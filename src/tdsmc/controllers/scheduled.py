@@ -46,6 +46,7 @@ import numpy as np
 from pydantic import Field
 
 from .._jit import njit_inline
+from .base import Number
 from .common import ft_term, sgn
 from .proposed import (
     N_SCALAR,
@@ -109,10 +110,13 @@ class ScheduledTDEParams(ProposedParams):
     scaling on other arms) with the TDE gain ``J_bar(q) = beta M0(q)`` (module docstring)."""
 
     name: ClassVar[str] = "scheduled_tde"
+    #: the proposed law's, and the torque before the limits (this law applies them itself, so
+    #: its commanded torque is within them: the saturation metric reads this one)
+    internals: ClassVar[tuple[str, ...]] = ("S", "gamma", "W_hat", "Psi", "tau_demand")
     uses_model: ClassVar[bool] = True
     model_terms: ClassVar[str] = "inertia"  # M0 only: the loop skips the bias and gravity
 
-    beta: float = Field(
+    beta: Number = Field(
         0.7,
         gt=0.0,
         lt=2.0,
@@ -179,7 +183,7 @@ def saturate_coupled(M0, beta, tau1, du, tmax, tau, dua, jdu, n):
 def scheduled_kernel(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau_out, int_out):
     """One sample of the scheduled law (module docstring; eqs. 27-28, 31-33, 47, 51-52 with
     ``J_bar = beta M0(q)``, the saturation by :func:`saturate_coupled`). Internals written:
-    S, gamma, W_hat, Psi."""
+    S, gamma, W_hat, Psi, tau_demand."""
     scheduled_sample(p, state, q, qd, q_ref, qd_ref, qdd_ref, M0, p[N_VEC * q.shape[0] + N_SCALAR],
                      tau_out, int_out)  # fmt: skip
 
@@ -189,7 +193,8 @@ def scheduled_sample(p, state, q, qd, q_ref, qd_ref, qdd_ref, M0, beta, tau_out,
     """:func:`scheduled_kernel`'s sample with the TDE gain ``J = beta M0(q)`` for the ``beta``
     given (the packed one there; the adapted one in
     :mod:`tdsmc.controllers.adaptive_scheduled`). Reads and writes the first ``12 n + 1``
-    entries of ``state`` only."""
+    entries of ``state`` only. Internals: S, gamma, W_hat, Psi in rows 0-3 and the torque
+    before the limits (``tau_demand``) in the last row."""
     n = q.shape[0]
     o = N_VEC * n
     K = p[o + S_K]
@@ -201,6 +206,7 @@ def scheduled_sample(p, state, q, qd, q_ref, qd_ref, qdd_ref, M0, beta, tau_out,
     tau1, acc_k = sc + SC_TAU1 * n, sc + SC_ACC * n
     jdu = sc + SC_JDU * n
     tmax = p[V_TAUMAX * n : (V_TAUMAX + 1) * n]
+    last = int_out.shape[0] - 1
     for i in range(n):
         acc = tde_acceleration(p, state, n, i, k, q[i])
         state[acc_k + i] = acc
@@ -253,10 +259,22 @@ def scheduled_sample(p, state, q, qd, q_ref, qd_ref, qdd_ref, M0, beta, tau_out,
             a += M0[i, j] * state[acc_k + j]
         int_out[2, i] = state[tau1 + i] - beta * a
         tau_cmd = state[tau1 + i] + state[jdu + i]  # before the limits
+        int_out[last, i] = tau_cmd
         state[ST_TAU * n + i] = tau_cmd
         state[ST_TAUSAT * n + i] = tau_out[i]
         state[ST_DTAU * n + i] = tau_out[i] - tau_cmd
         state[x + i] = state[dua + i] - state[du + i]
+    # tau_demand: the torque of the whole commanded step, tau_(k-1) + J (u - qdd_(k-1)), which
+    # the saturation metric compares with the limits. It is tau_cmd unless a joint was held
+    # (only a joint already at its limit can be: saturate_coupled), then J du is computed anew
+    for i in range(n):
+        if abs(state[tau1 + i]) >= tmax[i]:
+            for r in range(n):
+                a = 0.0
+                for j in range(n):
+                    a += M0[r, j] * state[du + j]
+                int_out[last, r] = state[tau1 + r] + beta * a
+            break
     state[6 * n] = k + 1.0
 
 

@@ -18,6 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from ..io import atomic_savefig  # noqa: E402
+from ..metrics import funnel_exit_time  # noqa: E402
 
 LABELS = {"ntsmc": "NTSMC", "nftsmc": "NFTSMC", "gntsmc": "GNTSMC", "proposed": "Proposed"}
 COLORS = {
@@ -48,10 +49,14 @@ def overview_figure(res):
     n = res.q.shape[1]
     adaptive = "J_bar" in res.internals and "kappa" in res.internals
     scaled = "beta" in res.internals  # adaptive_scheduled: J_bar = beta_hat M0(q)
+    rho = res.internals.get("rho")
+    if adaptive and rho is not None:  # ppc: its J_bar and kappa are drawn only if they moved
+        adaptive = bool(np.ptp(res.internals["J_bar"], axis=0).any()
+                        or np.ptp(res.internals["kappa"], axis=0).any())  # fmt: skip
     rows = 3 if adaptive or scaled else 2
     fig, axes = plt.subplots(rows, n, figsize=(4.2 * n, 3.2 * rows), sharex=True, squeeze=False)
     tau_max = res.scenario.tau_max_array()
-    rho = res.internals.get("rho")
+    exits = funnel_exit_time(res.t, res.e, rho) if rho is not None else None
     for i in range(n):
         ax = axes[0, i]
         ax.semilogy(
@@ -62,6 +67,9 @@ def overview_figure(res):
         )
         if rho is not None:  # the prescribed-performance funnel (ppc)
             ax.semilogy(res.t, rho[:, i], "k--", lw=0.8, label=f"funnel ρ{i + 1}(t)")
+            if np.isfinite(exits[i]):  # where the error left it (the run's funnel_exit_time_s)
+                ax.axvline(exits[i], color="tab:red", lw=0.9,
+                           label=f"left the funnel at {exits[i]:.4g} s")  # fmt: skip
         ax.set_title(f"joint {i + 1}: tracking error")
         ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
         ax.set_xlabel("t (s)")
@@ -86,8 +94,9 @@ def overview_figure(res):
         elif scaled:
             _beta_axes(axes[2, i], res, i)
     rm = ", ".join(f"{v:.2e}" for v in res.rmse)
+    left = "; the error left the funnel" if exits is not None and np.isfinite(exits).any() else ""
     fig.suptitle(
-        f"{res.controller} on {res.plant}: {res.message}; RMSE {res.rmse_window} s = [{rm}] rad"
+        f"{res.controller} on {res.plant}: {res.message}{left}; RMSE {res.rmse_window} s = [{rm}] rad"
     )
     fig.tight_layout()
     return fig

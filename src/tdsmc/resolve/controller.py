@@ -61,7 +61,18 @@ def scheduled_interval(scenario, ctrl: AdaptiveScheduledParams) -> AdaptiveSched
     the interval meets it), else :class:`~tdsmc.controllers.ControllerError` naming the
     field."""
     if ctrl.beta_max is None:
-        hi = _scheduled_bounds_cached(scenario, float(ctrl.beta), float(ctrl.beta_max_ratio))
+        beta, ratio = float(ctrl.beta), float(ctrl.beta_max_ratio)
+        top = _scheduled_bounds_cached(scenario, 1e-12, ratio)  # the robot's top, beta aside
+        if top < beta and ctrl.beta_rate > 0.0:  # an empty interval: it could never adapt
+            raise ControllerError(
+                f"AdaptiveScheduledParams.beta_max: got none from the robot above beta = {beta:g} "
+                f"(beta_max M0 <= M along the path needs beta_max <= {top:g} with ratio "
+                f"{ratio:g}; the nominal model is uncertainty.inertia_scale = "
+                f"{float(scenario.uncertainty.inertia_scale):g} times the robot as described), so "
+                f"beta_hat could not adapt; expected beta <= {top:g}, beta_max given (>= beta), "
+                "or beta_rate = 0"
+            )
+        hi = _scheduled_bounds_cached(scenario, beta, ratio)
         ctrl = type(ctrl)(**{**ctrl.model_dump(), "beta_max": hi})
     lo, hi = ctrl.bounds()
     for field, b in (("beta_min", lo), ("beta_max", hi)):

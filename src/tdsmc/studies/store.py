@@ -181,7 +181,7 @@ def result_row(res, n_dof: int, scenario=None) -> dict:
 
     sc = res.scenario if scenario is None else scenario
     w = sc.metrics.rmse_window_s
-    m = run_measures(res.t, res.q, res.q_ref, res.tau_cmd, res.tau_applied, sc.tau_max_array(),
+    m = run_measures(res.t, res.q, res.q_ref, res.tau_demand, res.tau_applied, sc.tau_max_array(),
                      rmse_window=(float(w[0]), float(w[1])), dt=sc.time.sample_time_s,
                      tol=sc.metrics.convergence_tol_rad,
                      cutoff_hz=sc.metrics.chattering_cutoff_hz)  # fmt: skip
