@@ -232,8 +232,9 @@ def test_validators_on_both_sides_of_each_bound():
         assert "beta_max_ratio" in _refused(beta_max_ratio=r)
     # beta_min <= beta <= beta_max, equal ends allowed
     assert _refused(beta=0.8, beta_min=0.8, beta_max=0.8) is None
-    assert "beta_min = " in _refused(beta=0.8, beta_min=up(0.8))
-    assert "beta_max = " in _refused(beta=0.8, beta_max=down(0.8))
+    assert "beta_min: got " in _refused(beta=0.8, beta_min=up(0.8))
+    assert "beta_max: got " in _refused(beta=0.8, beta_max=down(0.8))
+    assert "> beta_max = 0.8" in _refused(beta=0.8, beta_min=up(0.8), beta_max=0.8)
     assert _refused(beta=0.8, beta_min=down(0.8), beta_max=up(0.8)) is None
 
 

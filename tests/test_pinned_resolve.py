@@ -420,7 +420,7 @@ def test_adaptive_box_is_the_robot_as_described_not_the_true_plant():
 
 
 def test_adaptive_j_bar_of_the_wrong_length():
-    with pytest.raises(ControllerError, match=r"^ProposedParams.J_bar: got 2 entries; expected n_dof = 3$"):
+    with pytest.raises(ControllerError, match=r"^AdaptiveTDEParams.J_bar: got 2 entries; expected n_dof = 3$"):
         C.controller_for(short(), REGISTRY["adaptive_tde"](J_bar=(0.4, 0.4)))
     # adaptive_box called directly (controller_for checks the length first, by the TDE check)
     with pytest.raises(ControllerError, match=r"^ProposedParams.J_bar: got 2 entries; expected n_dof = 3$"):

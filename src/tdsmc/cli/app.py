@@ -208,6 +208,22 @@ def _collect(problems: list[str], fn, *args):
         return None
 
 
+def _controller_on(problems: list[str], sc, ctrl, params: str | None, given: bool):
+    """The controller a run of ``sc`` uses (:func:`tdsmc.resolve.controller_for`): ``ctrl`` as
+    given (a --params file, a parameter object) or, with ``given`` False, its name with the
+    robot's default gains; its robot-dependent checks (lengths, the TDE condition, an adaptive
+    law's box or interval, a funnel) appended to ``problems``, a setting of a --params file
+    named as the file names it (``FILE: params.rho0: ...``)."""
+    from ..resolve import controller_for
+
+    before, model = len(problems), f"{type(ctrl).__name__}."
+    out = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
+    if params is not None:
+        problems[before:] = [f"{params}: params.{p.removeprefix(model)}"
+                             if p.startswith(model) else p for p in problems[before:]]  # fmt: skip
+    return out
+
+
 def _out_option(default=None, help_: str = "Output folder.", metavar: str = "DIR"):
     return typer.Option(default, "--out", "-o", help=help_, metavar=metavar, show_default=True)
 

@@ -16,6 +16,7 @@ from .app import (
     _bad_input,
     _collect,
     _command_line,
+    _controller_on,
     _fail,
     _guard,
     _has_none,
@@ -105,7 +106,6 @@ def simulate(
     from ..io import RunDir, atomic_write_json, atomic_write_text, output_dir_problems, versions
     from ..report import _json_clean, _make_progress, overview_figure, save_figure
     from ..scenario import Scenario, load_scenario
-    from ..sim import controller_for
     from ..sim import simulate as _simulate
 
     problems: list[str] = []
@@ -135,7 +135,7 @@ def simulate(
         # parameters (a file, or an object when called as a function: rerun) are used as given;
         # a name, or none (proposed), gets the robot's default gains and J_bar
         given = params is not None or not (controller is None or isinstance(controller, str))
-        ctrl = _collect(problems, controller_for, sc, ctrl if given else ctrl.name)
+        ctrl = _controller_on(problems, sc, ctrl, params, given)
     if params is not None and sc is not None and ctrl is not None:  # per-joint lengths
         try:
             ctrl.pack(sc.n_dof, sc.time.sample_time_s, sc.tau_max_array())

@@ -94,12 +94,21 @@ class AdaptiveScheduledParams(ScheduledTDEParams):
 
     @model_validator(mode="after")
     def _interval(self):
-        lo = self.beta if self.beta_min is None else self.beta_min
-        hi = self.beta if self.beta_max is None else self.beta_max
-        if not lo <= self.beta <= hi:
+        lo, hi, b = self.beta_min, self.beta_max, self.beta
+        if lo is not None and hi is not None and lo > hi:
             raise ValueError(
-                f"AdaptiveScheduledParams.beta: got {self.beta!r}; expected beta_min = {lo!r} "
-                f"<= beta <= beta_max = {hi!r} (beta_hat starts at beta)"
+                f"AdaptiveScheduledParams.beta_min: got {lo!r} > beta_max = {hi!r}; expected "
+                "beta_min <= beta <= beta_max (the interval of beta_hat)"
+            )
+        if lo is not None and not lo <= b:
+            raise ValueError(
+                f"AdaptiveScheduledParams.beta_min: got {lo!r} > beta = {b!r}; expected "
+                "beta_min <= beta (beta_hat starts at beta, inside its interval)"
+            )
+        if hi is not None and not b <= hi:
+            raise ValueError(
+                f"AdaptiveScheduledParams.beta_max: got {hi!r} < beta = {b!r}; expected "
+                "beta <= beta_max (beta_hat starts at beta, inside its interval)"
             )
         return self
 

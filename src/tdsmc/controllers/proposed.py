@@ -139,7 +139,8 @@ class ProposedParams(ControllerParams):
     def pack(self, n_dof, sample_time, tau_max):
         if len(self.J_bar) != n_dof:
             raise ControllerError(
-                f"ProposedParams.J_bar: got {len(self.J_bar)} entries; expected n_dof = {n_dof}"
+                f"{type(self).__name__}.J_bar: got {len(self.J_bar)} entries; expected n_dof = "
+                f"{n_dof}"
             )
         vecs = [np.asarray(self.J_bar, dtype=np.float64)]
         for f in ("zeta_bar", "xi_bar", "m3", "m4", "m5", "m6", "m7", "m8", "dW_bar"):

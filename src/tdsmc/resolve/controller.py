@@ -9,6 +9,7 @@ of one condition choose J_bar once."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 
 import numpy as np
@@ -36,8 +37,10 @@ def controller_for(scenario, controller) -> ControllerParams:
     ``J_min`` / ``J_max`` left as None are filled in (:func:`adaptive_box`)."""
     if isinstance(controller, ControllerParams):
         ctrl = controller
+        _per_joint_lengths(scenario, ctrl)
         if isinstance(ctrl, ProposedParams):
-            _checked_j_bar(scenario, tuple(ctrl.J_bar))
+            with _named(ctrl, "ProposedParams.J_bar"):
+                _checked_j_bar(scenario, tuple(ctrl.J_bar))
     elif scenario.robot.model == "fara_at2" and not scenario.robot.locked_joints:  # equivalent: the scenario refuses a locked FARA AT2, and default_controller gives it the paper's gains  # pragma: no mutate
         ctrl = resolve(controller)
     else:
@@ -47,10 +50,39 @@ def controller_for(scenario, controller) -> ControllerParams:
     if isinstance(ctrl, PPCParams):
         _check_funnel(scenario, ctrl)
     if isinstance(ctrl, ScheduledTDEParams):
-        _checked_scheduled(scenario, float(ctrl.beta))
+        with _named(ctrl, "ScheduledTDEParams.beta"):
+            _checked_scheduled(scenario, float(ctrl.beta))
     if isinstance(ctrl, AdaptiveScheduledParams):
         ctrl = scheduled_interval(scenario, ctrl)
     return ctrl
+
+
+def _per_joint_lengths(scenario, ctrl) -> None:
+    """Every per-joint setting given as a list has one value per joint of the scenario's robot;
+    all that do not are named at once (each check further on would stop at the first)."""
+    n = scenario.n_dof
+    cls = type(ctrl).__name__
+    bad = []
+    for field in type(ctrl).model_fields:
+        v = getattr(ctrl, field)
+        if isinstance(v, tuple) and len(v) != n:
+            if field == "J_bar":  # the TDE gain: one per joint, never broadcast
+                bad.append(f"{cls}.J_bar: got {len(v)} entries; expected n_dof = {n}")
+            else:
+                bad.append(f"{cls}.{field}: got {len(v)} values; expected 1 or n_dof = {n}")
+    if bad:
+        raise ControllerError("\n".join(bad))
+
+
+@contextlib.contextmanager
+def _named(ctrl, name: str):
+    """A check shared by a family of laws (cached per value, it names the base class) names
+    the class the user gave: ``ProposedParams.J_bar`` -> ``AdaptiveTDEParams.J_bar``."""
+    try:
+        yield
+    except ControllerError as exc:
+        own = f"{type(ctrl).__name__}.{name.split('.', 1)[1]}"
+        raise ControllerError(str(exc).replace(name, own)) from None
 
 
 def scheduled_interval(scenario, ctrl: AdaptiveScheduledParams) -> AdaptiveScheduledParams:
@@ -99,13 +131,22 @@ def _check_funnel(scenario, ctrl: PPCParams) -> None:
     n = scenario.n_dof
     e0 = np.abs(np.asarray(scenario.initial.q_offset_rad, dtype=np.float64))
     rho0 = ctrl.vec("rho0", n)
+    problems = []
     bad = [i for i in range(n) if not e0[i] < rho0[i]]
     if bad:
         shown = ", ".join(f"rho0[{i}] = {rho0[i]:g} <= |e_{i}(0)| = {e0[i]:g}" for i in bad)
-        raise ControllerError(
-            f"PPCParams.rho0: got {shown}; expected the initial error "
-            "(initial.q_offset_rad) strictly inside the funnel, |e_i(0)| < rho0_i"
-        )
+        problems.append(f"PPCParams.rho0: got {shown}; expected the initial error "
+                        "(initial.q_offset_rad) strictly inside the funnel, |e_i(0)| < rho0_i")  # fmt: skip
+    # a funnel that shrinks by e or more within one sample cannot be followed by a law that
+    # acts once a sample (and its rho'' = l^2 (rho0 - rho_inf) e^(-l t) overflows first)
+    lam, K = ctrl.vec("l", n), float(scenario.time.sample_time_s)
+    fast = [i for i in range(n) if not lam[i] * K < 1.0]
+    if fast:
+        shown = ", ".join(f"l[{i}] = {lam[i]:g}" for i in fast)
+        problems.append(f"PPCParams.l: got {shown}; expected l < 1 / time.sample_time_s = "
+                        f"{1.0 / K:g} 1/s (the funnel's time constant longer than one sample)")  # fmt: skip
+    if problems:
+        raise ControllerError("\n".join(problems))
 
 
 def adaptive_box(scenario, ctrl: ExtendedParams) -> ExtendedParams:

@@ -1,0 +1,103 @@
+"""Bad settings of the laws beyond the paper, as a user gives them (a --params file, a
+parameter object): each named with its field, its value and what was expected, all of them at
+once, before any work; checks shared by a family of laws name the class the user gave."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from tdsmc.cli import app
+from tdsmc.controllers import (
+    AdaptiveScheduledParams,
+    AdaptiveTDEParams,
+    ControllerError,
+    PPCParams,
+)
+from tdsmc.resolve import controller_for
+from tdsmc.scenario import Scenario
+
+runner = CliRunner()
+SHORT = {"time.duration_s": 0.2, "metrics.rmse_window_s": [0.1, 0.2]}
+
+
+def test_every_wrong_per_joint_length_is_named_at_once():
+    sc = Scenario().with_overrides(SHORT)
+    with pytest.raises(ControllerError) as exc:
+        controller_for(sc, PPCParams(rho0=(0.3, 0.3), rho_inf=(0.01,) * 4))
+    assert str(exc.value).splitlines() == [
+        "PPCParams.rho0: got 2 values; expected 1 or n_dof = 3",
+        "PPCParams.rho_inf: got 4 values; expected 1 or n_dof = 3",
+    ]
+    with pytest.raises(ControllerError, match=r"^AdaptiveTDEParams\.J_bar: got 2 entries; expected n_dof = 3$"):
+        controller_for(sc, AdaptiveTDEParams(J_bar=(0.4, 0.4)))
+
+
+def test_a_shared_check_names_the_class_given():
+    """The TDE condition on J_bar (the proposed law's check) and on beta (scheduled_tde's)."""
+    sc = Scenario().with_overrides(SHORT)
+    with pytest.raises(ControllerError, match=r"^AdaptiveTDEParams\.J_bar: got \[3\.0, 3\.0, 3\.0\]"):
+        controller_for(sc, AdaptiveTDEParams(J_bar=(3.0, 3.0, 3.0), J_min=(0.1,) * 3,
+                                             J_max=(3.0,) * 3))  # fmt: skip
+    with pytest.raises(ControllerError, match=r"^AdaptiveScheduledParams\.beta: got 1\.9"):
+        controller_for(sc.with_overrides({"uncertainty.inertia_scale": 1.2}),
+                       AdaptiveScheduledParams(beta=1.9, beta_max=1.9))  # fmt: skip
+
+
+@pytest.mark.parametrize(("kw", "msg"), [
+    (dict(beta_min=0.9), r"^AdaptiveScheduledParams\.beta_min: got 0\.9 > beta = 0\.7; expected beta_min <= beta"),
+    (dict(beta_max=0.5), r"^AdaptiveScheduledParams\.beta_max: got 0\.5 < beta = 0\.7; expected beta <= beta_max"),
+    (dict(beta_min=0.9, beta_max=0.8), r"^AdaptiveScheduledParams\.beta_min: got 0\.9 > beta_max = 0\.8"),
+])  # fmt: skip
+def test_the_adaptive_interval_names_the_bound_that_is_wrong(kw, msg):
+    """A bound the user did not give is not quoted back as if they had (beta_max left to the
+    robot is not 'beta_max = 0.7')."""
+    with pytest.raises(ControllerError, match=msg):
+        AdaptiveScheduledParams(**kw)
+
+
+def test_a_funnel_faster_than_the_sampling_is_refused():
+    sc = Scenario().with_overrides(SHORT)
+    with pytest.raises(ControllerError) as exc:
+        controller_for(sc, PPCParams(l=(2.0, 1000.0, 1e300)))
+    assert str(exc.value) == (
+        "PPCParams.l: got l[1] = 1000, l[2] = 1e+300; expected l < 1 / time.sample_time_s = "
+        "1000 1/s (the funnel's time constant longer than one sample)")
+    controller_for(sc, PPCParams(l=999.0))
+
+
+def test_the_cli_names_the_params_file_for_every_problem(tmp_path):
+    sc = tmp_path / "s.toml"
+    sc.write_text(Scenario().with_overrides(SHORT).to_toml())
+    p = tmp_path / "p.toml"
+    p.write_text('controller = "ppc"\n[params]\nrho0 = [0.3, 0.3]\nrho_inf = [0.01, 0.01, 0.01, 0.01]\n')
+    r = runner.invoke(app, ["simulate", "-c", "ppc", "-s", str(sc), "--params", str(p), "-o",
+                            str(tmp_path / "o")])  # fmt: skip
+    assert r.exit_code == 2, r.output
+    assert f"{p}: params.rho0: got 2 values; expected 1 or n_dof = 3" in r.output
+    assert f"{p}: params.rho_inf: got 4 values; expected 1 or n_dof = 3" in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_check_checks_a_controller_as_a_run_would(tmp_path):
+    """``tdsmc check -c NAME`` / ``--params FILE``: the controller's own checks on the scenario
+    (here a funnel the initial offset is outside of, which the scenario alone passes), exit 2
+    with the problem, nothing run; a valid one says what it checked."""
+    off = tmp_path / "off.toml"
+    off.write_text(Scenario().with_overrides({**SHORT, "initial.q_offset_rad": [0.35, -0.08, 0.1]}).to_toml())
+    r = runner.invoke(app, ["check", str(off)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["check", str(off), "-c", "ppc"])
+    assert r.exit_code == 2 and "PPCParams.rho0: got rho0[0] = 0.3 <= |e_0(0)| = 0.35" in r.output
+    r = runner.invoke(app, ["check", str(off), "-c", "adaptive_scheduled"])
+    assert r.exit_code == 0, r.output
+    assert ("controller adaptive_scheduled (the robot's default gains): valid on this scenario; "
+            "beta interval [0.7, 1.176]") in r.output  # fmt: skip
+    p = tmp_path / "p.toml"
+    p.write_text('controller = "ppc"\n[params]\nrho0 = 0.5\nl = 5e3\n')
+    r = runner.invoke(app, ["check", str(off), "--params", str(p)])
+    assert r.exit_code == 2 and f"{p}: params.l: got l[0] = 5000" in r.output
+    r = runner.invoke(app, ["check", str(off), "--params", str(p), "-c", "proposed"])
+    assert r.exit_code == 2 and "--controller: got 'proposed', but --params" in r.output
+    r = runner.invoke(app, ["check", str(off), "-c", "adaptive_tde"])
+    assert r.exit_code == 0 and "J_bar box per joint [" in r.output
