@@ -101,3 +101,21 @@ def test_check_checks_a_controller_as_a_run_would(tmp_path):
     assert r.exit_code == 2 and "--controller: got 'proposed', but --params" in r.output
     r = runner.invoke(app, ["check", str(off), "-c", "adaptive_tde"])
     assert r.exit_code == 0 and "J_bar box per joint [" in r.output
+
+
+def test_export_c_says_why_a_scheduled_law_is_not_exported(tmp_path):
+    for name in ("scheduled_tde", "adaptive_scheduled"):
+        r = runner.invoke(app, ["export-c", "-c", name, "-o", str(tmp_path / name)])
+        assert r.exit_code == 2, r.output
+        assert f"controller: got '{name}' (it needs the inertia matrix at every sample" in r.output
+        assert not (tmp_path / name).exists()
+
+
+def test_export_c_names_a_file_robot_by_its_file(tmp_path):
+    from pathlib import Path
+
+    arm = Path(__file__).resolve().parent / "data" / "mjcf" / "servo6.xml"
+    r = runner.invoke(app, ["export-c", "-c", "proposed", "-r", str(arm), "-o", str(tmp_path / "c")])
+    assert r.exit_code == 0, r.output
+    assert "(servo6.xml, K = 0.001 s)" in r.output and "None" not in r.output
+    assert "robot servo6.xml" in (tmp_path / "c" / "tdsmc_ctrl.h").read_text()

@@ -133,9 +133,12 @@ def export_inputs(scenario="paper", controller=None, *, robot=None, params=None)
     else:
         ctrl = collect(resolve, "proposed" if controller is None else controller)
     if ctrl is not None and ctrl.name not in MODEL_FREE + MODEL_BASED:
+        why = (" (it needs the inertia matrix at every sample and its coupled saturation, "
+               "which the C step does not have yet; docs/deployment.md)"
+               if getattr(ctrl, "model_terms", "") == "inertia" else "")  # fmt: skip
         problems.append(
-            f"controller: got {ctrl.name!r}; the C export covers {', '.join(MODEL_FREE)} (any "
-            f"arm) and {', '.join(MODEL_BASED)} (the FARA AT2's closed form)"
+            f"controller: got {ctrl.name!r}{why}; the C export covers {', '.join(MODEL_FREE)} "
+            f"(any arm) and {', '.join(MODEL_BASED)} (the FARA AT2's closed form)"
         )
         ctrl = None
     if sc is not None and ctrl is not None:
@@ -171,7 +174,7 @@ def export_inputs(scenario="paper", controller=None, *, robot=None, params=None)
         tau_max=tau_max,
         packed=np.asarray(packed, dtype=np.float64),
         state_size=int(ctrl.state_size(n)),
-        robot=str(sc.robot.model),
+        robot=_robot_name(sc),
         closed_form=closed_form,
         scenario_sha256=hashlib.sha256(toml.encode("utf-8")).hexdigest(),
         scenario_toml=toml,
@@ -219,6 +222,14 @@ def _plant_inputs(sc, closed_form: bool):
         max_abs_q=float(sc.divergence.max_abs_q_rad),
         max_abs_qd=float(sc.divergence.max_abs_qd_rad_s),
     ), ""
+
+
+def _robot_name(sc) -> str:
+    """The robot as the scenario names it: a bundled model's name, else its file's name."""
+    r = sc.robot
+    if r.model is not None:
+        return str(r.model)
+    return Path(str(r.urdf or r.mjcf)).name
 
 
 def describe_source(scenario, robot, params) -> str:
