@@ -196,6 +196,8 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_pinned_resolve.py::test_adaptive_box_is_the_robot_as_described_not_the_true_plant",
         "tests/test_pinned_resolve.py::test_adaptive_j_bar_of_the_wrong_length",
         "tests/test_pinned_resolve_plants.py",
+        "tests/test_extended_inputs.py",
+        "tests/test_adaptive_scheduled.py::test_a_robot_whose_interval_ends_below_beta_is_refused_not_silently_frozen",
     ],
     "src/tdsmc/resolve/__init__.py": ["tests/test_pinned_resolve_plants.py"],
     "src/tdsmc/reference/ik_checks.py": ["tests/test_pinned_reference.py"],
@@ -249,7 +251,8 @@ TARGETS: dict[str, list[str]] = {
     # (the C export: every law compiled once into one library only for the rendering; the
     # literals and inputs are pinned without a compiler)
     "src/tdsmc/cexport/templating.py": ["tests/test_pinned_cexport.py", "-k", "not each_law"],
-    "src/tdsmc/cexport/inputs.py": ["tests/test_pinned_cexport.py", "-k", "not each_law"],
+    "src/tdsmc/cexport/inputs.py": ["tests/test_pinned_cexport.py", "tests/test_extended_inputs.py",
+                                    "-k", "not each_law"],
     "src/tdsmc/cexport/export.py": ["tests/test_pinned_cexport.py"],
     # the simulator: 0.05 s runs against a loop written out from make_step and a hand RK4
     "src/tdsmc/sim/inputs.py": ["tests/test_pinned_sim.py"],
@@ -285,7 +288,8 @@ TARGETS: dict[str, list[str]] = {
         "exit_codes or version or unexpected or error_block or full_disk or other_os or os_message"
         " or guard_maps or app_itself or small_helpers or names_help or apply_overrides",
     ],
-    "src/tdsmc/cli/check.py": ["tests/test_pinned_cli.py", "-k", "check_asks"],
+    "src/tdsmc/cli/check.py": ["tests/test_pinned_cli.py", "tests/test_extended_inputs.py", "-k",
+                               "check_asks or check_checks"],
     "src/tdsmc/cli/export.py": ["tests/test_pinned_cli.py", "-k", "export_ or rt_bench"],
     "src/tdsmc/cli/run.py": [
         "tests/test_pinned_cli.py",

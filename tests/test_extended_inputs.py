@@ -119,3 +119,24 @@ def test_export_c_names_a_file_robot_by_its_file(tmp_path):
     assert r.exit_code == 0, r.output
     assert "(servo6.xml, K = 0.001 s)" in r.output and "None" not in r.output
     assert "robot servo6.xml" in (tmp_path / "c" / "tdsmc_ctrl.h").read_text()
+
+
+@pytest.mark.parametrize(("scale", "beta", "top"), [(2.5, 0.7, "0.3999"), (5.0, 0.3, "0.1999")])
+def test_an_interval_with_no_room_above_beta_is_refused_whatever_the_rate(scale, beta, top):
+    """The robot's top (from the robot as described, ``1 / inertia_scale`` here, 4 digits) at
+    or below beta: refused for any positive rate, accepted with the rate 0 or a beta below it."""
+    sc = Scenario().with_overrides({**SHORT, "uncertainty.inertia_scale": scale})
+    hi = controller_for(sc, AdaptiveScheduledParams(beta=0.1)).bounds()[1]
+    assert hi == pytest.approx(float(top))
+    for kw in (dict(beta=beta), dict(beta=beta, beta_rate=0.1), dict(beta=hi)):
+        with pytest.raises(ControllerError, match=rf"needs beta_max <= {top} with ratio 1;"):
+            controller_for(sc, AdaptiveScheduledParams(**kw))
+    assert controller_for(sc, AdaptiveScheduledParams(beta=beta, beta_rate=0.0)).bounds() == (beta, beta)
+
+
+def test_the_interval_comes_from_the_robot_as_described_not_the_true_plant():
+    """A true plant 30 % heavier than described does not widen the interval: the controller
+    knows the robot file, not the plant (its top stays 1 / 0.85 = 1.176)."""
+    sc = Scenario().with_overrides({**SHORT, "uncertainty.link_mass_scale": 1.3,
+                                    "uncertainty.link_inertia_scale": 1.3})  # fmt: skip
+    assert controller_for(sc, AdaptiveScheduledParams()).bounds() == (0.7, 1.176)

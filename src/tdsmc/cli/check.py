@@ -93,7 +93,8 @@ def _checked_controller(sc, controller: str | None, params: str | None) -> str:
     what = f"--params {params}" if params is not None else "the robot's default gains"
     extra = ""
     if isinstance(ctrl, C.ExtendedParams):
-        box = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in zip(ctrl.J_min, ctrl.J_max, strict=True))
+        pairs = zip(ctrl.J_min, ctrl.J_max, strict=True)  # equivalent (False): both have n_dof entries (checked)  # pragma: no mutate
+        box = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pairs)
         extra = f"; J_bar box per joint {box}"
     elif isinstance(ctrl, C.AdaptiveScheduledParams):
         lo, hi = ctrl.bounds()

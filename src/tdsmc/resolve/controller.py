@@ -95,7 +95,7 @@ def scheduled_interval(scenario, ctrl: AdaptiveScheduledParams) -> AdaptiveSched
     if ctrl.beta_max is None:
         beta, ratio = float(ctrl.beta), float(ctrl.beta_max_ratio)
         top = _scheduled_bounds_cached(scenario, 1e-12, ratio)  # the robot's top, beta aside
-        if top < beta and ctrl.beta_rate > 0.0:  # an empty interval: it could never adapt
+        if top <= beta and ctrl.beta_rate > 0.0:  # no room above beta: it could never adapt
             raise ControllerError(
                 f"AdaptiveScheduledParams.beta_max: got none from the robot above beta = {beta:g} "
                 f"(beta_max M0 <= M along the path needs beta_max <= {top:g} with ratio "
@@ -120,7 +120,7 @@ def scheduled_interval(scenario, ctrl: AdaptiveScheduledParams) -> AdaptiveSched
 
 @functools.lru_cache(maxsize=64)  # equivalent: a cache size  # pragma: no mutate
 def _scheduled_bounds_cached(scenario, beta, ratio):
-    _, Ms = gains.mass_along_reference(scenario, true_plant=False)
+    _, Ms = gains.mass_along_reference(scenario, true_plant=False)  # equivalent (True): M0 = s_M M for whichever M, so the top is ratio / s_M either way  # pragma: no mutate
     s_m = float(scenario.uncertainty.inertia_scale)  # the nominal model the loop hands the law
     return gains.scheduled_bounds(Ms, s_m * Ms, beta, ratio)[0]
 
