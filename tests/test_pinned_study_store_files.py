@@ -67,6 +67,7 @@ def test_the_funnel_exit_time_of_a_row_is_the_first_sample_outside_the_funnel():
     q[2, 2] = -0.2  # joint 3 leaves it at t = 0.02: the row's value, the earliest
     q[1, 1] = 0.0999  # joint 2 stays inside
     res = SimpleNamespace(t=t, q=q, q_ref=q_ref, tau_cmd=np.zeros((n, 3)),
+                          tau_demand=np.zeros((n, 3)),
                           tau_applied=np.zeros((n, 3)), status="ok", message=None, t_stop=0.05,
                           wall_time_s=0.5, internals={"rho": rho}, scenario=sc)  # fmt: skip
     assert result_row(res, 3, sc)["funnel_exit_time_s"] == 0.02
