@@ -140,3 +140,51 @@ def test_the_interval_comes_from_the_robot_as_described_not_the_true_plant():
     sc = Scenario().with_overrides({**SHORT, "uncertainty.link_mass_scale": 1.3,
                                     "uncertainty.link_inertia_scale": 1.3})  # fmt: skip
     assert controller_for(sc, AdaptiveScheduledParams()).bounds() == (0.7, 1.176)
+
+
+def test_the_checked_step_of_a_law_that_uses_M0_refuses_a_matrix_that_is_no_inertia():
+    """make_step: M0 = -I would flip a scheduled law's torque, a zero or transposed one would
+    pass silently; a law that uses M0 refuses what is not symmetric positive definite (in the
+    compiled check and in its Python twin), naming M0. An inertia-only law needs no h0; a
+    model-free law ignores M0 as before."""
+    import numpy as np
+
+    from tdsmc.controllers import REGISTRY, StepInputError
+    from tdsmc.controllers import base as B
+    from tdsmc.controllers import scheduled as SC
+    from tdsmc.controllers._checked import BAD_INPUT, OK
+
+    tmax = [35.0, 55.0, 30.0]
+    ref = (np.zeros(3), np.zeros(3), np.zeros(3))
+    q, qd = np.array([0.1, -0.2, 0.3]), np.zeros(3)
+    good = np.array([[0.5, 0.05, 0.0], [0.05, 0.4, 0.01], [0.0, 0.01, 0.2]])
+    bad = {"negative": -np.eye(3), "zero": np.zeros((3, 3)),
+           "not symmetric": np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+           "indefinite": np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]])}  # fmt: skip
+    for name in ("scheduled_tde", "adaptive_scheduled", "ctc"):
+        ctrl = REGISTRY[name](**({"beta_max": 1.0} if name == "adaptive_scheduled" else {}))
+        step = ctrl.make_step(3, sample_time=1e-3, tau_max=tmax)
+        st = ctrl.init(3)
+        h0 = None if name != "ctc" else np.zeros(3)  # the scheduled laws read no h0
+        tau, _ = step(st, 0.0, q, qd, ref, good, h0)
+        assert np.isfinite(tau).all()
+        for what, M in bad.items():
+            with pytest.raises(StepInputError, match=r"^M0: got .*not symmetric positive definite"):
+                step(st, 0.0, q, qd, ref, M, h0)
+    proposed = REGISTRY["proposed"]()
+    tau, _ = proposed.make_step(3, sample_time=1e-3, tau_max=tmax)(proposed.init(3), 0.0, q, qd, ref,
+                                                                    -np.eye(3), np.zeros(3))  # fmt: skip
+    assert np.isfinite(tau).all()  # ignored, as before
+    with pytest.raises(StepInputError, match=r"^M0: got None; expected the nominal inertia"):
+        REGISTRY["scheduled_tde"]().make_step(3, sample_time=1e-3, tau_max=tmax)(
+            REGISTRY["scheduled_tde"]().init(3), 0.0, q, qd, ref)
+    # the Python twin of the compiled check (a law numba cannot compile goes through it)
+    prm = REGISTRY["scheduled_tde"]()
+    p_full = np.concatenate([prm.pack(3, 1e-3, np.array(tmax)), tmax, [3, prm.state_size(3), 1.0, 5, 1.0]])
+    chk = B._python_checked(SC.scheduled_kernel.py_func, p_full, 3, prm.state_size(3), 5,
+                            np.array(tmax), True, True)  # fmt: skip
+    out, ns = np.empty(3), np.empty(prm.state_size(3))
+    args = (p_full, prm.init(3), 0.0, q, qd, *ref)
+    assert chk(*args, good, np.zeros(3), out, ns) == OK
+    for M in bad.values():
+        assert chk(*args, M, np.zeros(3), out, ns) == BAD_INPUT

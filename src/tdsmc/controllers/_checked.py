@@ -10,9 +10,10 @@ copy of the state (the caller's state is never written), the commanded torque an
 are checked finite, and the torque is saturated (eq. 33) when the applied torque is asked for.
 
 ``p`` is the law's packed parameter vector followed by ``tau_max`` (n entries) and five numbers:
-n_dof, the state's length, 0.0 (unused; the law is bound into the compiled function per
-controller kernel, :func:`checked_step_for`), the number of internal signals and 1.0 to return
-the applied torque (0.0 for the commanded one). ``tau`` (n) and ``new_state`` receive the
+n_dof, the state's length, 1.0 when the law uses an inertia matrix ``M0`` (then it must be
+symmetric positive definite, as an inertia is: a wrong sign or a transposed layout would
+otherwise pass silently into the torque; 0.0 else), the number of internal signals and 1.0 to
+return the applied torque (0.0 for the commanded one). ``tau`` (n) and ``new_state`` receive the
 results; returned is 0 (ok), 1 (an input of the wrong length or not finite: nothing was
 computed) or 2 (the law's output is not finite).
 """
@@ -38,6 +39,30 @@ _SIGNATURE = types.int64(
     _vec_in, _vec_in, types.float64, _vec_in, _vec_in, _vec_in, _vec_in, _vec_in, _mat_in, _vec_in,
     _vec_out, _vec_out,
 )  # fmt: skip
+
+
+@numba.njit(inline="always")
+def _is_inertia(M, n):
+    """``M`` symmetric (to 1e-9 of its diagonal) and positive definite (a Cholesky
+    factorisation succeeds), as an inertia matrix is."""
+    for i in range(n):
+        for j in range(i):
+            if abs(M[i, j] - M[j, i]) > 1e-9 * (abs(M[i, i]) + abs(M[j, j])):
+                return False
+    L = np.empty((n, n))
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    return True
 
 
 @numba.njit(inline="always")
@@ -87,6 +112,8 @@ def _checked_step(p, state, t, q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, new_s
         for j in range(n):
             if not math.isfinite(M0[i, j]):
                 return BAD_INPUT
+    if p[m - 3] > 0.5 and not _is_inertia(M0, n):  # the law uses M0: it must be an inertia
+        return BAD_INPUT
     # --- the law, on a copy of the state
     for i in range(n_state):
         new_state[i] = state[i]

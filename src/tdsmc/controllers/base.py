@@ -355,7 +355,8 @@ class ControllerParams(BaseModel):
         kernel = type(self).kernel
         n_int = max(len(self.internals), 1)
         applied = returns == "applied"
-        meta = [n, n_state, 0.0, n_int, 1.0 if applied else 0.0]
+        inertia = bool(self.uses_model) and self.model_terms != "gravity"  # the law uses M0
+        meta = [n, n_state, 1.0 if inertia else 0.0, n_int, 1.0 if applied else 0.0]
         p_full = np.concatenate([p, tau_max_vec, np.asarray(meta, dtype=np.float64)])
         assert len(meta) == N_META
         p_full.flags.writeable = False
@@ -363,11 +364,13 @@ class ControllerParams(BaseModel):
         zeros_h = np.zeros(n)
         zeros_M.flags.writeable = zeros_h.flags.writeable = False
         needs = bool(self.uses_model)
-        inputs = _StepInputs(self.name, n, n_state, needs)
+        needs_h0 = needs and self.model_terms != "inertia"  # an inertia-only law reads no h0
+        inputs = _StepInputs(self.name, n, n_state, needs, inertia, needs_h0)
         try:  # the checks and the law in one compiled call, bound to this law's kernel
             checked = checked_step_for(kernel)
         except Exception:  # noqa: BLE001 - a law numba cannot compile: checked in Python
-            checked = _python_checked(kernel, p_full, n, n_state, n_int, tau_max_vec, applied)
+            checked = _python_checked(kernel, p_full, n, n_state, n_int, tau_max_vec, applied,
+                                      inertia)  # fmt: skip
         convert = inputs.convert
         empty = np.empty
         output_error = inputs.output_error
@@ -379,7 +382,7 @@ class ControllerParams(BaseModel):
         def step(state, t, q, qd, ref, M0=None, h0=None):
             nonlocal converting
             if M0 is None or h0 is None:
-                if needs:
+                if needs and (M0 is None or needs_h0):
                     raise StepInputError(inputs.missing_model(M0, h0))
                 if M0 is None:
                     M0 = zeros_M
@@ -491,10 +494,16 @@ class _StepInputs:
     """Conversion and diagnosis of a step's arguments (the slow path; the compiled call does the
     fast one). Every problem is collected, then raised at once."""
 
-    def __init__(self, law: str, n: int, n_state: int, needs_model: bool):
+    def __init__(self, law: str, n: int, n_state: int, needs_model: bool, inertia: bool = False,
+                 needs_h0: bool | None = None):  # fmt: skip
         self.law, self.n, self.n_state, self.needs_model = law, n, n_state, needs_model
+        self.inertia = inertia
+        self.needs_h0 = needs_model if needs_h0 is None else needs_h0
 
     def missing_model(self, M0, h0) -> str:
+        if not self.needs_h0:  # an inertia-only law (scheduled_tde): M0 alone
+            return (f"M0: got None; expected the nominal inertia at q: M0 = J0(q), shape "
+                    f"({self.n}, {self.n}): the {self.law} law's TDE gain is scheduled on it")  # fmt: skip
         missing = " and ".join(k for k, v in (("M0", M0), ("h0", h0)) if v is None)
         return (f"{missing}: got None; expected the nominal model at (q, qd): M0 = J0(q), "
                 f"shape ({self.n}, {self.n}), and h0 = V0 qd + G0, shape ({self.n},): the "
@@ -572,6 +581,14 @@ class _StepInputs:
             )
         M0_ = a(M0, "M0", (n, n), "the nominal inertia J0(q)", problems, values)
         h0_ = a(h0, "h0", vec, "the nominal bias V0 qd + G0", problems, values)
+        if M0_ is not None and self.inertia and values and not _is_inertia_matrix(M0_):
+            problems.append(
+                f"M0: got {' '.join(np.array2string(M0_, precision=4, separator=', ').split())}, "
+                "which is not symmetric positive definite; "
+                f"expected the nominal inertia J0(q), shape ({n}, {n}) (the {self.law} law uses "
+                "it as an inertia: a wrong sign, a transposed or non-physical matrix would pass "
+                "silently into the torque)"
+            )
         if problems:
             raise StepInputError("\n".join(problems))
         return st, t_val, q_, qd_, refs[0], refs[1], refs[2], M0_, h0_
@@ -591,7 +608,20 @@ class _StepInputs:
         )
 
 
-def _python_checked(kernel, p_full, n, n_state, n_int, tau_max, applied):
+def _is_inertia_matrix(M) -> bool:
+    """:func:`._checked._is_inertia` in numpy: symmetric to 1e-9 of its diagonal, positive
+    definite."""
+    d = np.abs(np.diag(M))
+    if (np.abs(M - M.T) > 1e-9 * (d[:, None] + d[None, :])).any():
+        return False
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def _python_checked(kernel, p_full, n, n_state, n_int, tau_max, applied, inertia=False):
     """The checked call of :mod:`._checked` for a kernel it does not dispatch to (a law defined
     outside tdsmc): the same checks, in Python."""
     from ._checked import BAD_INPUT, BAD_OUTPUT, OK
@@ -607,6 +637,8 @@ def _python_checked(kernel, p_full, n, n_state, n_int, tau_max, applied):
             if a.shape != shape or not np.isfinite(a).all():
                 return BAD_INPUT
         if not isinstance(t, (float, int)) or not math.isfinite(t):
+            return BAD_INPUT
+        if inertia and not _is_inertia_matrix(M0):
             return BAD_INPUT
         new_state[:] = state
         kernel(p, new_state, float(t), q, qd, q_ref, qd_ref, qdd_ref, M0, h0, tau, io)
