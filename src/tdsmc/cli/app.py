@@ -208,6 +208,25 @@ def _collect(problems: list[str], fn, *args):
         return None
 
 
+def _controller_named(problems: list[str], controller: str | None, params: str | None,
+                      default: str | None = "proposed"):  # fmt: skip
+    """The controller of ``--controller NAME`` / ``--params FILE`` (the file's, when both are
+    given they must agree), its problems appended to ``problems``; ``default`` without
+    either."""
+    from .. import controllers as C
+
+    if params is None:
+        return _collect(problems, C.resolve, controller or default)
+    from ..params import load_params
+
+    ctrl = _collect(problems, load_params, params)
+    if ctrl is not None and controller is not None and controller != ctrl.name:
+        problems.append(f"--controller: got {controller!r}, but --params {params} is for "
+                        f"{ctrl.name!r}; expected the same controller or no --controller")  # fmt: skip
+        return None
+    return ctrl
+
+
 def _controller_on(problems: list[str], sc, ctrl, params: str | None, given: bool):
     """The controller a run of ``sc`` uses (:func:`tdsmc.resolve.controller_for`): ``ctrl`` as
     given (a --params file, a parameter object) or, with ``given`` False, its name with the

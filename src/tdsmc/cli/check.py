@@ -7,7 +7,7 @@ import typer
 from .app import (
     PlantChoice,
     _bad_input,
-    _collect,
+    _controller_named,
     _controller_on,
     _fail,
     _guard,
@@ -76,16 +76,7 @@ def _checked_controller(sc, controller: str | None, params: str | None) -> str:
     from .. import controllers as C
 
     problems: list[str] = []
-    if params is not None:
-        from ..params import load_params
-
-        ctrl = _collect(problems, load_params, params)
-        if ctrl is not None and controller is not None and controller != ctrl.name:
-            problems.append(f"--controller: got {controller!r}, but --params {params} is for "
-                            f"{ctrl.name!r}; expected the same controller or no --controller")  # fmt: skip
-            ctrl = None
-    else:
-        ctrl = _collect(problems, C.resolve, controller)
+    ctrl = _controller_named(problems, controller, params)
     if ctrl is not None:
         ctrl = _controller_on(problems, sc, ctrl, params, given=params is not None)
     if problems:

@@ -16,6 +16,7 @@ from .app import (
     _bad_input,
     _collect,
     _command_line,
+    _controller_named,
     _controller_on,
     _fail,
     _guard,
@@ -119,16 +120,7 @@ def simulate(
         sc = _collect(problems, Scenario.for_robot, robot)
     else:
         sc = _collect(problems, load_scenario, scenario)
-    if params is not None:
-        from ..params import load_params
-
-        ctrl = _collect(problems, load_params, params)
-        if ctrl is not None and controller is not None and controller != ctrl.name:
-            problems.append(f"--controller: got {controller!r}, but --params {params} is for "
-                            f"{ctrl.name!r}; expected the same controller or no --controller")  # fmt: skip
-            ctrl = None
-    else:
-        ctrl = _collect(problems, C.resolve, controller or "proposed")
+    ctrl = _controller_named(problems, controller, params)
     if sc is not None:
         sc = _collect(problems, _apply_overrides, sc, substeps, seed, duration)
     if sc is not None and ctrl is not None:  # the robot's default gains and J_bar

@@ -462,21 +462,14 @@ def _force_to_parent_add(work, i, k, d, j):
     """``work[d, j:j+6] += X_i^T work[i, k:k+6]``: a force from child ``i``'s frame to its
     parent's: ``f_p = T f_c``, ``n_p = T n_c + p x f_p``.
     """
-    nx, ny, nz = work[i, k], work[i, k + 1], work[i, k + 2]
-    fx, fy, fz = work[i, k + 3], work[i, k + 4], work[i, k + 5]
-    t0, t1, t2 = work[i, _T], work[i, _T + 1], work[i, _T + 2]
-    t3, t4, t5 = work[i, _T + 3], work[i, _T + 4], work[i, _T + 5]
-    t6, t7, t8 = work[i, _T + 6], work[i, _T + 7], work[i, _T + 8]
-    px = t0 * fx + t1 * fy + t2 * fz
-    py = t3 * fx + t4 * fy + t5 * fz
-    pz = t6 * fx + t7 * fy + t8 * fz
-    cx, cy, cz = _cross(work[i, _P], work[i, _P + 1], work[i, _P + 2], px, py, pz)
-    work[d, j] += t0 * nx + t1 * ny + t2 * nz + cx
-    work[d, j + 1] += t3 * nx + t4 * ny + t5 * nz + cy
-    work[d, j + 2] += t6 * nx + t7 * ny + t8 * nz + cz
-    work[d, j + 3] += px
-    work[d, j + 4] += py
-    work[d, j + 5] += pz
+    n0, n1, n2, f0, f1, f2 = _force_to_parent(work, i, work[i, k], work[i, k + 1], work[i, k + 2],
+                                              work[i, k + 3], work[i, k + 4], work[i, k + 5])  # fmt: skip
+    work[d, j] += n0
+    work[d, j + 1] += n1
+    work[d, j + 2] += n2
+    work[d, j + 3] += f0
+    work[d, j + 4] += f1
+    work[d, j + 5] += f2
 
 
 @njit_inline
