@@ -16,17 +16,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "src"))
-
-CTC_TOL = 2e-2
-TARGET = 1e-3
-LAWS = ("proposed", "adaptive_tde", "adaptive_s", "adaptive_gain", "ppc")
+sys.path.insert(0, str(ROOT / "scripts"))
+# the doc's table, its rule and its laws: one source (scripts/adaptive_doc.py)
+from adaptive_doc import ACC_LAWS as LAWS  # noqa: E402
+from adaptive_doc import CTC_TOL, corpus_block  # noqa: E402
 
 
 def measure(arm) -> dict:
@@ -51,12 +50,6 @@ def measure(arm) -> dict:
     return out
 
 
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    return v if isinstance(v, str) else f"{v:.2e}"
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", help="also write the outcomes as JSON here")
@@ -64,20 +57,7 @@ def main(argv=None) -> int:
     from _corpus import ARMS
 
     rows = [measure(a) for a in ARMS]
-    print("| arm | ctc | " + " | ".join(LAWS) + " | best extended law <= 1e-3 |")
-    print("|---|---:|" + "---:|" * len(LAWS) + "---|")
-    for o in rows:
-        if "refused" in o:
-            print(f"| `{o['arm']}` | refused | " + " | ".join("" for _ in LAWS) + " | |")
-            continue
-        runs = o["runs"]
-        ext = [runs[c] for c in LAWS[1:] if isinstance(runs.get(c), float)]
-        in_scope = isinstance(runs.get("ctc"), float) and runs["ctc"] <= CTC_TOL
-        best = min(ext) if ext else math.nan
-        verdict = ("" if not in_scope else
-                   ("yes" if best <= TARGET else "no") + f" ({best:.1e})" if ext else "no (none ran)")
-        print(f"| `{o['arm']}` | {_cell(runs.get('ctc'))} | "
-              + " | ".join(_cell(runs.get(c)) for c in LAWS) + f" | {verdict} |")
+    print(corpus_block(rows), end="")  # the table docs/adaptive.md shows, and its verdict
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1, allow_nan=False, default=str))
     return 0
