@@ -561,8 +561,23 @@ def test_scheduled_kernel_against_its_equations(case, tausat):
 
 
 def test_some_case_above_held_a_joint():
-    """The cases at the limits exercise the held branch of tau_demand (run after them)."""
-    assert HELD, "no case of test_scheduled_kernel_against_its_equations held a joint"
+    """The cases at the limits exercise the held branch of tau_demand (checked here on its own,
+    whatever order the tests run in)."""
+    held = []
+    for tausat in ([35.0, -55.0, 3.0], [-35.0, 55.0, -30.0]):
+        for case in range(len(PROPOSED_CASES)):
+            k, q, qd, qr, qdr, qddr, gam, dtau = PROPOSED_CASES[case]
+            q, qd, qr, qdr, qddr = map(np.asarray, (q, qd, qr, qdr, qddr))
+            prm = ScheduledTDEParams(beta=0.8)
+            M0 = np.array([[0.5, 0.05, 0.02], [0.05, 0.45, -0.03], [0.02, -0.03, 0.25]])
+            st = np.zeros(prm.state_size(3))
+            st[:19] = _proposed_state(3, k, HIST["qprev"], HIST["qprev2"], tausat,
+                                      [12.0, -80.0, 3.0], gam, dtau)  # fmt: skip
+            st[19:22] = [0.3, -0.1, 0.0]
+            _, r_cmd, *_, r_demand = r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr)
+            if not np.allclose(r_cmd, r_demand, rtol=1e-11, atol=1e-9):
+                held.append(case)
+    assert held, "no case at the limits held a joint"
 
 
 @pytest.mark.parametrize("case", range(len(PROPOSED_CASES)))
