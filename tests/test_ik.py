@@ -248,7 +248,7 @@ def test_velocity_limit_path_is_refused_with_the_worst_point():
     (msg,) = _problems({"robot": {"model": "panda"},
                         "reference": {"offset_m": PANDA_OFFSET, "omega_rad_s": [20, 20, 10]}})  # fmt: skip
     assert msg.startswith("reference.omega_rad_s: got [20.0, 20.0, 10.0]; the joint path exceeds "
-                          "joint panda_joint2's velocity limit at t = ")  # fmt: skip
+                          "the velocity limit of joint 'panda_joint2' at t = ")  # fmt: skip
     assert "> 2.175 (the worst point)" in msg
 
 
@@ -262,7 +262,7 @@ def test_near_singular_path_reports_every_problem_at_once(tmp_path):
     kinds = [m.split(":")[0] for m in probs]
     assert kinds == ["reference.offset_m", "reference", "reference.omega_rad_s", "reference"]
     assert "too close to a singularity" in probs[3] and "< 0.01" in probs[3]
-    assert "velocity limit at t = 0 s (x = [0.005, 0, 0.7] m)" in probs[2]
+    assert "velocity limit of joint 'j1' at t = 0 s (x = [0.005, 0, 0.7] m)" in probs[2]
 
 
 def test_end_effector_frame_is_selectable_and_checked(panda):

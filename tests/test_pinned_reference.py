@@ -432,7 +432,7 @@ def test_a_cartesian_path_with_several_problems_reports_the_first_first():
     assert len(err.problems) == 2 and err.problems[0] == err.problem
     assert err.problem.startswith("reference.amplitude_m: got [0.6, 0.1, 0.1]; the path leaves")
     assert err.problems[1].startswith("reference.omega_rad_s: got [40.0, 40.0, 20.0]; the joint "
-                                      "path exceeds joint elbow_joint's velocity limit")  # fmt: skip
+                                      "path exceeds the velocity limit of joint 'elbow_joint'")  # fmt: skip
     assert err.x == PA._pt(make_reference_x(sc, 18))
 
 

@@ -162,6 +162,41 @@ def test_rendering_of_a_table_given_a_value_and_unknown_top_keys():
     assert E._describe_error(err, _Root) == ["q: got 1; expected x"]
 
 
+#: a section's own rule between its fields, with another field of the same section invalid
+#: (pydantic then skips the section's validator; the scenario's cross-field pass applies it)
+SECTION_RULES_WITH_A_BAD_NEIGHBOUR = [
+    ({"time": {"sample_time_s": 30, "substeps": 0}},
+     ["time.substeps: got 0; expected an integer in 1..1000",
+      "time.sample_time_s: got 30; expected a number <= time.duration_s (20.0)"]),
+    ({"metrics": {"rmse_window_s": [5, 1], "convergence_tol_rad": -1}},
+     ["metrics.convergence_tol_rad: got -1; expected a number > 0",
+      "metrics.rmse_window_s: got [5, 1]; expected [start, end] with 0 <= start < end"]),
+    ({"uncertainty": {"payload_added_at_s": 5.0, "payload_inertia_kgm2": [-1, 0, 0]}},
+     ["uncertainty.payload_inertia_kgm2.0: got -1; expected a number >= 0",
+      "uncertainty.payload_added_at_s: got 5.0; expected 0 when there is no payload "
+      "(uncertainty.payload_kg = 0): nothing would be added"]),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("data", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
+def test_a_section_rule_is_reported_when_a_neighbour_is_bad(data, expected):
+    with pytest.raises(ScenarioError) as ei:
+        Scenario.from_dict(data)
+    assert ei.value.problems == expected
+
+
+@pytest.mark.parametrize(("data", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
+def test_a_section_rule_alone_is_reported_once(data, expected):
+    # the same rule with the neighbour valid: the section's validator reports it, the
+    # cross-field pass does not repeat it
+    section = next(iter(data))
+    alone = {section: dict(list(data[section].items())[:1])}
+    with pytest.raises(ScenarioError) as ei:
+        Scenario.from_dict(alone)
+    assert len(ei.value.problems) == 1
+    assert ei.value.problems[0].split(": got ")[0] == expected[1].split(": got ")[0]
+
+
 def test_scenario_all_problems_at_once_with_the_cross_field_rules():
     with pytest.raises(ScenarioError) as ei:
         Scenario.from_dict(

@@ -78,7 +78,7 @@ def test_check_joint_task_position_limits_both_sides():
     assert R.check_joint_task(_spec([-0.5], [0.5], [1.0]), rb) == []  # c - a == lo
     up = R.check_joint_task(_spec([0.5], [0.5 + 1e-15], [1.0]), rb)
     assert len(up) == 1 and up[0][0] == ("joint_reference", "amplitude_rad", 0)
-    assert "inside joint j0's limits [-1, 1] rad (center 0.5)" in up[0][2]
+    assert "inside the limits [-1, 1] rad of joint 'j0' (center 0.5)" in up[0][2]
     lo = R.check_joint_task(_spec([-0.5], [0.5 + 1e-15], [1.0]), rb)
     assert len(lo) == 1 and lo[0][1] == 0.5 + 1e-15
 
@@ -88,7 +88,7 @@ def test_check_joint_task_speed_limit_both_sides():
     assert R.check_joint_task(_spec([0.0, 0.0], [1.0, 0.5], [2.0, 2.0]), rb) == []  # == vmax
     p = R.check_joint_task(_spec([0.0, 0.0], [1.0, 0.5], [2.0, np.nextafter(2.0, 3)]), rb)
     assert len(p) == 1 and p[0][0] == ("joint_reference", "omega_rad_s", 1)
-    assert "joint b's velocity limit 1 rad/s" in p[0][2]
+    assert "velocity limit 1 rad/s of joint 'b'" in p[0][2]
 
 
 def test_check_joint_task_lengths():

@@ -193,7 +193,7 @@ def _ik_problems(path, robot, spec: ReferenceSection, t, x) -> list[tuple[str, s
         k = int(np.searchsorted(t, tk))
         out.append((
             f"reference.omega_rad_s: got {list(spec.omega_rad_s)!r}; the joint path exceeds "
-            f"joint {joint}'s velocity limit at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): |qd| = "
+            f"the velocity limit of joint {joint!r} at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): |qd| = "
             f"{v:.4g} > {vmax:.4g} (the worst point); expected a slower path (smaller omega or "
             "amplitude) or one farther from singularities", "velocity_limit", k))  # fmt: skip
     if n:

@@ -204,12 +204,12 @@ def check_joint_task(spec, robot) -> list:
         c, a, w = spec.center_rad[i], spec.amplitude_rad[i], spec.omega_rad_s[i]
         if c - a < lo[i] or c + a > hi[i]:
             problems.append((("joint_reference", "amplitude_rad", i), a,
-                             f"center +- amplitude inside joint {name}'s limits [{lo[i]:.6g}, "
-                             f"{hi[i]:.6g}] rad (center {c:.6g})"))  # fmt: skip
+                             f"center +- amplitude inside the limits [{lo[i]:.6g}, {hi[i]:.6g}] "
+                             f"rad of joint {name!r} (center {c:.6g})"))  # fmt: skip
         if a * w > vmax[i]:
             problems.append((("joint_reference", "omega_rad_s", i), w,
-                             f"a peak speed amplitude * omega = {a * w:.6g} rad/s <= joint "
-                             f"{name}'s velocity limit {vmax[i]:.6g} rad/s"))  # fmt: skip
+                             f"a peak speed amplitude * omega = {a * w:.6g} rad/s <= the "
+                             f"velocity limit {vmax[i]:.6g} rad/s of joint {name!r}"))  # fmt: skip
     return problems
 
 

@@ -54,6 +54,9 @@ from .sections import (
     SensorsSection,
     TimeSection,
     UncertaintySection,
+    payload_time_problem,
+    rmse_window_problem,
+    sample_time_problem,
 )
 from .toml import _limit_nesting, _parse_toml, _resolve_robot_paths, _set_path, _to_toml
 
@@ -433,7 +436,11 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     T, K = get(("time", "duration_s")), get(("time", "sample_time_s"))
     if not isinstance(T, _Bad) and not isinstance(K, _Bad):
         steps = T / K
-        if not math.isfinite(steps):
+        too_long = sample_time_problem(T, K)  # TimeSection's rule, when it did not run
+        if too_long:
+            problems.append((("time", "sample_time_s"), K, too_long))
+            K = _BAD  # as when the section's rule fails: the rules built on K are skipped
+        elif not math.isfinite(steps):
             problems.append(
                 (
                     ("time", "sample_time_s"),
@@ -461,6 +468,17 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
             )
     problems.extend(_sensing_problems(get, T, K))
     window = get(("metrics", "rmse_window_s"))
+    # MetricsSection's and UncertaintySection's own rules, for when another field of the
+    # section failed (pydantic then skips the section's validator; a failed rule marks its
+    # field _BAD, so nothing is reported twice)
+    inverted = None if isinstance(window, _Bad) else rmse_window_problem(window)
+    if inverted:
+        problems.append((("metrics", "rmse_window_s"), window, inverted))
+    payload, added_at = get(("uncertainty", "payload_kg")), get(("uncertainty", "payload_added_at_s"))
+    if not isinstance(payload, _Bad) and not isinstance(added_at, _Bad):
+        nothing = payload_time_problem(payload, added_at)
+        if nothing:
+            problems.append((("uncertainty", "payload_added_at_s"), added_at, nothing))
     if not isinstance(T, _Bad) and not isinstance(window, _Bad) and window[1] > T:
         problems.append(
             (("metrics", "rmse_window_s", 1), window[1], f"a number <= time.duration_s ({T!r})")

@@ -38,17 +38,38 @@ class TimeSection(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> TimeSection:
-        if self.sample_time_s > self.duration_s:
-            raise _Problems(
-                [
-                    (
-                        ("sample_time_s",),
-                        self.sample_time_s,
-                        f"a number <= time.duration_s ({self.duration_s!r})",
-                    )
-                ]
-            )
+        expected = sample_time_problem(self.duration_s, self.sample_time_s)
+        if expected:
+            raise _Problems([(("sample_time_s",), self.sample_time_s, expected)])
         return self
+
+
+# The rules between fields of one section, shared by the section's own validator and the
+# scenario's cross-field pass (tdsmc.scenario.schema._cross_problems), which also applies them
+# when another field of the section is invalid (pydantic then skips the section's validator):
+# each returns what was expected, or None.
+
+
+def sample_time_problem(duration_s: float, sample_time_s: float) -> str | None:
+    """``time.sample_time_s <= time.duration_s``."""
+    if sample_time_s > duration_s:
+        return f"a number <= time.duration_s ({duration_s!r})"
+    return None
+
+
+def rmse_window_problem(window) -> str | None:
+    """``metrics.rmse_window_s = [start, end]`` with ``start < end``."""
+    if not window[0] < window[1]:
+        return "[start, end] with 0 <= start < end"
+    return None
+
+
+def payload_time_problem(payload_kg: float, payload_added_at_s: float) -> str | None:
+    """``uncertainty.payload_added_at_s`` > 0 only with a payload to add."""
+    if payload_added_at_s > 0.0 and not payload_kg > 0.0:
+        return ("0 when there is no payload (uncertainty.payload_kg = 0): nothing would be "
+                "added")  # fmt: skip
+    return None
 
 
 def _bundled_names() -> tuple[str, ...]:
@@ -283,12 +304,9 @@ class UncertaintySection(_Model):
 
     @model_validator(mode="after")
     def _check_payload_change(self) -> UncertaintySection:
-        if self.payload_added_at_s > 0.0 and not self.has_payload:
-            raise _Problems(
-                [(("payload_added_at_s",), self.payload_added_at_s,
-                  "0 when there is no payload (uncertainty.payload_kg = 0): nothing would "
-                  "be added")]  # fmt: skip
-            )
+        expected = payload_time_problem(self.payload_kg, self.payload_added_at_s)
+        if expected:
+            raise _Problems([(("payload_added_at_s",), self.payload_added_at_s, expected)])
         return self
 
     @property
@@ -339,11 +357,9 @@ class MetricsSection(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> MetricsSection:
-        start, end = self.rmse_window_s
-        if not start < end:
-            raise _Problems(
-                [(("rmse_window_s",), self.rmse_window_s, "[start, end] with 0 <= start < end")]
-            )
+        expected = rmse_window_problem(self.rmse_window_s)
+        if expected:
+            raise _Problems([(("rmse_window_s",), self.rmse_window_s, expected)])
         return self
 
 
