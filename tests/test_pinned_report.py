@@ -501,7 +501,7 @@ def test_shade_and_zoom_window():
     assert F._zoom_window([(2.0, 2.4)], 10.0, max_len=2.0) == (pytest.approx(1.9), pytest.approx(2.5))
 
 
-def _fake_result(n=2, adaptive=False, tau_max=5.0, rho=False):
+def _fake_result(n=2, adaptive=False, tau_max=5.0, rho=False, payload_at=0.0):
     t = np.linspace(0.0, 1.0, 11)
     e = np.outer(np.exp(-t), np.arange(1, n + 1)) * 1e-3
     tau = np.outer(np.sin(t), np.ones(n))
@@ -510,7 +510,8 @@ def _fake_result(n=2, adaptive=False, tau_max=5.0, rho=False):
         internals = {"J_bar": np.ones((11, n)), "kappa": np.full((11, n), 2.0)}
     if rho:
         internals["rho"] = np.full((11, n), 0.1)
-    sc = SimpleNamespace(tau_max_array=lambda: np.full(n, tau_max))
+    sc = SimpleNamespace(tau_max_array=lambda: np.full(n, tau_max),
+                         uncertainty=SimpleNamespace(payload_added_at_s=payload_at))  # fmt: skip
     return SimpleNamespace(q=np.zeros((11, n)), e=e, t=t, tau_applied=tau, internals=internals,
                            scenario=sc, controller="proposed", plant="closed-form",
                            message="completed", rmse=[1e-3] * n, rmse_window=(0.0, 1.0))  # fmt: skip
@@ -542,6 +543,21 @@ def test_overview_figure_axes_and_labels():
     ax0, ax1 = fig.axes
     assert [t.get_text() for t in ax1.get_legend().get_texts()] == ["applied τ1", "±τ_max = ±1e+09 N·m (off scale)"]
     assert [t.get_text() for t in ax0.get_legend().get_texts()] == ["|e1| = |q1 − q1,d|", "funnel ρ1(t)"]
+    plt.close(fig)
+
+
+def test_overview_figure_marks_a_payload_added_mid_run():
+    fig = F.overview_figure(_fake_result(n=2, payload_at=0.5))
+    axes = np.array(fig.axes).reshape(2, 2)
+    for ax in axes.ravel():  # every axis, the error's legend names it
+        marks = [ln for ln in ax.lines if ln.get_linestyle() == "-."]
+        assert len(marks) == 1 and marks[0].get_xdata()[0] == 0.5
+    assert "payload added at 0.5 s" in [t.get_text() for t in axes[0, 1].get_legend().get_texts()]
+    assert "; payload added at 0.5 s;" in fig._suptitle.get_text()
+    plt.close(fig)
+    fig = F.overview_figure(_fake_result(n=2))  # none: nothing marked
+    assert not [ln for ax in fig.axes for ln in ax.lines if ln.get_linestyle() == "-."]
+    assert "payload" not in fig._suptitle.get_text()
     plt.close(fig)
 
 

@@ -45,7 +45,9 @@ def save_figure(fig, path, dpi=120) -> Path:
 
 def overview_figure(res):
     """Tracking error (log scale) and applied torque per joint for one run, every axis labelled
-    with its quantity and unit, the torque limits in the legend."""
+    with its quantity and unit, the torque limits in the legend; a payload added mid-run is
+    marked on every axis (and in the title), a ppc funnel and where the error left it on the
+    error axes."""
     n = res.q.shape[1]
     adaptive = "J_bar" in res.internals and "kappa" in res.internals
     scaled = "beta" in res.internals  # adaptive_scheduled: J_bar = beta_hat M0(q)
@@ -57,6 +59,8 @@ def overview_figure(res):
     fig, axes = plt.subplots(rows, n, figsize=(4.2 * n, 3.2 * rows), sharex=True, squeeze=False)
     tau_max = res.scenario.tau_max_array()
     exits = funnel_exit_time(res.t, res.e, rho) if rho is not None else None
+    # a payload added mid-run (uncertainty.payload_added_at_s): the plant changes there
+    payload_at = res.scenario.uncertainty.payload_added_at_s or None
     for i in range(n):
         ax = axes[0, i]
         ax.semilogy(
@@ -70,6 +74,10 @@ def overview_figure(res):
             if np.isfinite(exits[i]):  # where the error left it (the run's funnel_exit_time_s)
                 ax.axvline(exits[i], color="tab:red", lw=0.9,
                            label=f"left the funnel at {exits[i]:.4g} s")  # fmt: skip
+        if payload_at is not None:
+            for a in axes[:, i]:
+                a.axvline(payload_at, color="tab:gray", ls="-.", lw=0.9,
+                          label=f"payload added at {payload_at:g} s" if a is ax else None)  # fmt: skip
         ax.set_title(f"joint {i + 1}: tracking error")
         ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
         ax.set_xlabel("t (s)")
@@ -95,8 +103,10 @@ def overview_figure(res):
             _beta_axes(axes[2, i], res, i)
     rm = ", ".join(f"{v:.2e}" for v in res.rmse)
     left = "; the error left the funnel" if exits is not None and np.isfinite(exits).any() else ""
+    payload = f"; payload added at {payload_at:g} s" if payload_at is not None else ""
     fig.suptitle(
-        f"{res.controller} on {res.plant}: {res.message}{left}; RMSE {res.rmse_window} s = [{rm}] rad"
+        f"{res.controller} on {res.plant}: {res.message}{left}{payload}; RMSE {res.rmse_window} s"
+        f" = [{rm}] rad"
     )
     fig.tight_layout()
     return fig
@@ -115,7 +125,7 @@ def _adaptive_axes(ax, res, i):
     tw = ax.twinx()
     tw.plot(res.t, res.internals["kappa"][:, i], color="tab:green", lw=0.8, label=f"κ{i + 1}")
     tw.set_ylabel(f"κ{i + 1} (1)")
-    lines = ax.get_lines() + tw.get_lines()
+    lines = [ln for ln in ax.get_lines() + tw.get_lines() if not ln.get_label().startswith("_")]
     ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper right")
 
 
@@ -137,7 +147,7 @@ def _beta_axes(ax, res, i):
     if layer:
         tw.axhline(layer, color="tab:green", ls="--", lw=0.8, label=f"layer {layer:g} rad/s")  # style only (line width, tick labels): the look, not the data  # pragma: no mutate
     tw.set_ylabel(f"|S{i + 1}| (rad/s, log scale)")
-    lines = ax.get_lines() + tw.get_lines()
+    lines = [ln for ln in ax.get_lines() + tw.get_lines() if not ln.get_label().startswith("_")]
     ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper right")
 
 
