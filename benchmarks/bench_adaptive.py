@@ -10,9 +10,12 @@ and the cost of one step.
    2-20 s and its ratio to the constant law's. Also with sensors on (a 2^20-count encoder and the
    velocity by finite differences). Targets (issue): an adaptive-J_bar variant 10x below the
    constant law on the Panda and the UR5; on the FARA AT2 no worse than 1.2x.
-2. Step cost: the compiled kernel alone (ready arrays, as the loop calls it) and the checked
-   step of ``make_step``, median of N calls, ``adaptive_tde`` (a box given) against ``proposed``
-   on the paper's robot. Target: at most 1.5x.
+2. Step cost from Python: the compiled kernel called from Python (ready arrays) and the
+   checked step of ``make_step``, median of N calls, ``adaptive_tde`` (a box given) against
+   ``proposed`` on the paper's robot. Both figures are mostly the call's overhead (numba's
+   dispatch of a 12-argument call, 1.5-2 us), so no verdict is drawn from them: the step-cost
+   target (at most 1.5x) is judged by ``bench_controller_cost.py``, which replays runs through
+   the loop's compiled controller sample.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import argparse
 
 import numpy as np
 
-from _common import add_json_argument, print_header, verdict, write_json
+from _common import add_json_argument, print_header, write_json
 
 
 def accuracy_cases():
@@ -94,8 +97,8 @@ def step_cost(calls: int) -> dict:
         print(f"{ctrl.name:13s} kernel {t_k * 1e9:7.0f} ns   make_step {t_s * 1e6:6.2f} us")
     ratio = res["adaptive_tde"]["kernel"] / res["proposed"]["kernel"]
     ratio_s = res["adaptive_tde"]["make_step"] / res["proposed"]["make_step"]
-    print(f"adaptive / proposed: kernel {ratio:.2f}x, make_step {ratio_s:.2f}x (target <= 1.5x) "
-          f"{verdict(ratio <= 1.5)}")  # fmt: skip
+    print(f"adaptive / proposed: kernel {ratio:.2f}x, make_step {ratio_s:.2f}x from Python (the "
+          "call's overhead; the target is judged by bench_controller_cost.py)")  # fmt: skip
     res["ratio_kernel"], res["ratio_make_step"] = float(ratio), float(ratio_s)
     return res
 

@@ -85,9 +85,14 @@ def accuracy_block(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _robots(fig: dict) -> list[str]:
+    """The robots of bench_controller_cost's figures (not its ``issue_day`` part)."""
+    return [r for r in fig if isinstance(fig[r], dict) and r != "issue_day"]
+
+
 def block(data: dict) -> str:
     fig = data["figures"]
-    robots = [r for r in fig if isinstance(fig[r], dict)]
+    robots = _robots(fig)
     names = ["proposed"] + [a for a in ADAPTIVE if a in fig[robots[0]]]
     names += sorted(c for c in fig[robots[0]]
                     if isinstance(fig[robots[0]][c], dict) and c not in names)  # fmt: skip
@@ -123,7 +128,7 @@ def block(data: dict) -> str:
     some = [a for a in ADAPTIVE if a not in every]
     lines += [
         "",
-        f"Within the target ({TARGET}x the proposed step) on every arm: "
+        f"Within {TARGET}x the proposed step as it is now, on every arm: "
         + (", ".join(f"`{a}`" for a in every) or "none")
         + "."
         + (
@@ -138,7 +143,41 @@ def block(data: dict) -> str:
             + "."
         ),
     ]
+    if "issue_day" in fig:
+        lines += ["", *issue_day_lines(fig["issue_day"])]
     return "\n".join(lines) + "\n"
+
+
+def issue_day_lines(day: dict) -> list[str]:
+    """The table of ``bench_controller_cost.py --baseline-tree``: the step against the proposed
+    step of the day issue 17 was filed."""
+    robots = [r for r in day if isinstance(day[r], dict)]
+    lines = [
+        "Against the proposed step *of the day issue 17 was filed* (its wording: \"at most 1.5x "
+        f"today's proposed step\"): commit `{day['baseline_commit'][:7]}`, whose proposed law "
+        "computed its fractional powers with `pow`, measured by `python "
+        "benchmarks/bench_controller_cost.py --baseline-tree DIR` (DIR a checkout of that "
+        "commit). Each tree runs in its own processes, the two alternately, "
+        f"{day['processes']} processes each of {day['rounds']} replays; the best per sample and "
+        "the ratio to that day's proposed step (its run's worst-joint RMSE identifies it):",
+        "",
+        "| controller | " + " | ".join(robots) + " |",
+        "|---|" + "---:|" * len(robots),
+        "| `proposed` of the issue's day | " + " | ".join(
+            f"{day[r]['baseline_proposed']['best_s'] * 1e9:.0f} ns (RMSE "
+            f"{_e(day[r]['baseline_proposed']['rmse_worst'])} rad)" for r in robots) + " |",
+    ]  # fmt: skip
+    for c in ["proposed", *ADAPTIVE]:
+        if c not in day[robots[0]]:
+            continue
+        lines.append(f"| `{c}` | " + " | ".join(
+            f"{day[r][c]['best_s'] * 1e9:.0f} ns ({day[r][c]['ratio_to_issue_day']:.2f}x)"
+            for r in robots) + " |")  # fmt: skip
+    every = [a for a in ADAPTIVE
+             if all(day[r].get(a, {}).get("ratio_to_issue_day", 1e9) <= TARGET for r in robots)]  # fmt: skip
+    lines += ["", f"Within {TARGET}x the issue day's proposed step on every arm: "
+              + (", ".join(f"`{a}`" for a in every) or "none") + "."]  # fmt: skip
+    return lines
 
 
 def _cell(v) -> str:
@@ -235,16 +274,28 @@ def targets_block(data: dict) -> str:
         r = ratio("fara_at2/ideal", a)
         cells.append("diverged" if r is None else f"{r:.3g}x: {mark(r <= 1.2)}")
     lines.append("| FARA AT2, paper scenario: RMSE <= 1.2x | " + " | ".join(cells) + " |")
-    robots = [r for r in cost if isinstance(cost[r], dict)]
+    robots = _robots(cost)
     cells = []
     for a in ADAPTIVE:
         w = max(cost[r][a]["ratio"] for r in robots)
         cells.append(f"{w:.2f}x: {mark(w <= TARGET)}")
     lines.append(
-        f"| step <= {TARGET}x the proposed step (worst of the three arms) | "
+        f"| step <= {TARGET}x the proposed step as it is now (worst of the three arms) | "
         + " | ".join(cells)
         + " |"
     )
+    day = cost.get("issue_day")
+    if day is not None:  # the issue's wording: "today's proposed step", the day it was filed
+        days = [r for r in day if isinstance(day[r], dict)]
+        cells = []
+        for a in ADAPTIVE:
+            w = max(day[r][a]["ratio_to_issue_day"] for r in days)
+            cells.append(f"{w:.2f}x: {mark(w <= TARGET)}")
+        lines.append(
+            f"| step <= {TARGET}x the proposed step of the issue's day (worst of the three arms) | "
+            + " | ".join(cells)
+            + " |"
+        )
     left = [c for c, row in acc.items() if row["ppc"].get("funnel_left")]
     cells = ["" for _ in ADAPTIVE]
     cells[ADAPTIVE.index("ppc")] = f"left in {len(left)} of {len(acc)} runs: " + mark(not left)
