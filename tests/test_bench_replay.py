@@ -67,3 +67,31 @@ def test_the_documented_measurements_of_section_5_are_the_benchmarks():
     rc = subprocess.run([sys.executable, str(ROOT / "scripts" / "adaptive_doc.py"),
                          "--check"], check=False).returncode  # fmt: skip
     assert rc == 0, "run python scripts/adaptive_doc.py"
+
+
+def test_issue_day_takes_the_best_of_each_trees_processes(monkeypatch, tmp_path):
+    """bench_controller_cost.py --baseline-tree: per robot and law the fastest of the worker
+    processes, each law's ratio to the baseline tree's proposed step, equality kept only when
+    every process's replay was equal; a tree that is not the issue's day is named."""
+    import bench_controller_cost as B
+
+    calls = []
+
+    def fake(src, laws, rounds):
+        calls.append((Path(src), list(laws)))
+        k = len(calls)
+        base = Path(src) == tmp_path / "src"
+        row = {law: {"best_s": (2.0 if base else 1.0) + 0.1 * (k % 3), "equal": k != 4,
+                     "rmse_worst": 3e-4} for law in laws}  # fmt: skip
+        return {"tdsmc": str(src), "panda": row}
+
+    monkeypatch.setattr(B, "_worker", fake)
+    out = B.issue_day(tmp_path, rounds=2, processes=3)
+    assert [c[0] for c in calls] == [tmp_path / "src", B.HERE.parent / "src"] * 3
+    assert calls[0][1] == ["proposed"] and calls[1][1] == ["proposed", *B.ADAPTIVE]
+    p = out["panda"]
+    assert p["baseline_proposed"]["best_s"] == 2.0  # processes 1, 3, 5: 2.1, 2.0, 2.2
+    assert p["scheduled_tde"]["best_s"] == 1.0  # processes 2, 4, 6: 1.2, 1.1, 1.0
+    assert p["scheduled_tde"]["ratio_to_issue_day"] == 0.5
+    assert p["proposed"]["equal"] is False  # process 4 differed
+    assert out["baseline_commit"] != B.ISSUE_DAY_COMMIT and out["processes"] == 3
