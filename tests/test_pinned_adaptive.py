@@ -523,9 +523,6 @@ def r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr):
     return tau, tau1 + jd, gams, Ss, W, dua - (u - acc), demand
 
 
-HELD = []  # the cases of the next test where a joint at its limit was held
-
-
 @pytest.mark.parametrize("tausat", [[10.0, -50.0, 3.0], [35.0, -55.0, 3.0], [-35.0, 55.0, -30.0]])
 @pytest.mark.parametrize("case", range(len(PROPOSED_CASES)))
 def test_scheduled_kernel_against_its_equations(case, tausat):
@@ -544,8 +541,6 @@ def test_scheduled_kernel_against_its_equations(case, tausat):
                                qddr, len(prm.internals), M0=M0)  # fmt: skip
     r_tau, r_cmd, r_g, r_S, r_W, r_x, r_demand = r_scheduled(prm, M0, st, q, qd, qr, qdr, qddr)
     np.testing.assert_allclose(io[4], r_demand, rtol=1e-11, atol=1e-9)
-    if not np.allclose(r_cmd, r_demand, rtol=1e-11, atol=1e-9):
-        HELD.append((case, tuple(tausat)))
     np.testing.assert_allclose(tau, r_tau, rtol=1e-9, atol=1e-8)
     np.testing.assert_allclose(io[0], r_S, rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(io[1], r_g, rtol=1e-11, atol=1e-12)
