@@ -163,34 +163,50 @@ def test_rendering_of_a_table_given_a_value_and_unknown_top_keys():
 
 
 #: a section's own rule between its fields, with another field of the same section invalid
-#: (pydantic then skips the section's validator; the scenario's cross-field pass applies it)
+#: (pydantic then skips the section's validator; the scenario's cross-field pass applies it):
+#: (data, the invalid neighbour's key, the problems)
 SECTION_RULES_WITH_A_BAD_NEIGHBOUR = [
-    ({"time": {"sample_time_s": 30, "substeps": 0}},
+    ({"time": {"sample_time_s": 30, "substeps": 0}}, "substeps",
      ["time.substeps: got 0; expected an integer in 1..1000",
       "time.sample_time_s: got 30; expected a number <= time.duration_s (20.0)"]),
-    ({"metrics": {"rmse_window_s": [5, 1], "convergence_tol_rad": -1}},
+    ({"metrics": {"rmse_window_s": [5, 1], "convergence_tol_rad": -1}}, "convergence_tol_rad",
      ["metrics.convergence_tol_rad: got -1; expected a number > 0",
       "metrics.rmse_window_s: got [5, 1]; expected [start, end] with 0 <= start < end"]),
     ({"uncertainty": {"payload_added_at_s": 5.0, "payload_inertia_kgm2": [-1, 0, 0]}},
+     "payload_inertia_kgm2",
      ["uncertainty.payload_inertia_kgm2.0: got -1; expected a number >= 0",
       "uncertainty.payload_added_at_s: got 5.0; expected 0 when there is no payload "
       "(uncertainty.payload_kg = 0): nothing would be added"]),
+    ({"robot": {"model": "pandaa", "end_effector": 5}}, "end_effector",
+     ["robot.end_effector: got 5; expected a frame name",
+      "robot.model: got 'pandaa'; expected one of 'fara_at2', 'panda', 'ur5'"]),
+    ({"robot": {"model": "panda", "urdf": "x.urdf", "elbow": 3}}, "elbow",
+     ["robot.elbow: got 3; expected -1 or 1",
+      "robot: got {'model': 'panda', 'urdf': 'x.urdf'}; expected exactly one of robot.model, "
+      "robot.urdf, robot.mjcf"]),
+    ({"robot": {"urdf": "x.urdf", "mjcf": "y.xml", "elbow": 3}}, "elbow",  # no model: none by default
+     ["robot.elbow: got 3; expected -1 or 1",
+      "robot: got {'urdf': 'x.urdf', 'mjcf': 'y.xml'}; expected exactly one of robot.model, "
+      "robot.urdf, robot.mjcf"]),
 ]  # fmt: skip
 
 
-@pytest.mark.parametrize(("data", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
-def test_a_section_rule_is_reported_when_a_neighbour_is_bad(data, expected):
+@pytest.mark.parametrize(("data", "neighbour", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
+def test_a_section_rule_is_reported_when_a_neighbour_is_bad(data, neighbour, expected):
     with pytest.raises(ScenarioError) as ei:
         Scenario.from_dict(data)
-    assert ei.value.problems == expected
+    got = ei.value.problems
+    assert len(got) == len(expected)
+    for g, e in zip(got, expected, strict=True):
+        assert g.startswith(e)  # the model's message goes on with example-robot-data's names
 
 
-@pytest.mark.parametrize(("data", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
-def test_a_section_rule_alone_is_reported_once(data, expected):
+@pytest.mark.parametrize(("data", "neighbour", "expected"), SECTION_RULES_WITH_A_BAD_NEIGHBOUR)
+def test_a_section_rule_alone_is_reported_once(data, neighbour, expected):
     # the same rule with the neighbour valid: the section's validator reports it, the
     # cross-field pass does not repeat it
     section = next(iter(data))
-    alone = {section: dict(list(data[section].items())[:1])}
+    alone = {section: {k: v for k, v in data[section].items() if k != neighbour}}
     with pytest.raises(ScenarioError) as ei:
         Scenario.from_dict(alone)
     assert len(ei.value.problems) == 1

@@ -56,6 +56,7 @@ from .sections import (
     UncertaintySection,
     payload_time_problem,
     rmse_window_problem,
+    robot_source_problems,
     sample_time_problem,
 )
 from .toml import _limit_nesting, _parse_toml, _resolve_robot_paths, _set_path, _to_toml
@@ -410,6 +411,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     the fields that failed marked _BAD), so that every problem is reported in one pass.
     """
     problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    problems.extend(_robot_source_problems(get))
     model = get(("robot", "model"))
     n = ROBOT_N_DOF.get(model) if isinstance(model, str) else None
     if get(("robot", "locked_joints")):  # any other robot: Scenario._robot_problems
@@ -495,6 +497,23 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                 )
             )
     return problems
+
+
+def _robot_source_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
+    """RobotSection's own rules (:func:`robot_source_problems`) for when another field of
+    ``[robot]`` failed and pydantic skipped the section's validator; nothing when the section
+    validated (its validator applied them) or when one of the three fields is itself invalid."""
+    robot = get(("robot",), False)
+    if not isinstance(robot, Mapping) or isinstance(get(("robot",)), Mapping):
+        return []  # not a table, or every field of it valid: the section's validator ran
+    keys = ("model", "urdf", "mjcf")
+    values = {k: get(("robot", k)) for k in keys}
+    if any(isinstance(v, _Bad) for v in values.values()):
+        return []
+    if "model" not in robot and (robot.get("urdf") is not None or robot.get("mjcf") is not None):
+        values["model"] = None  # RobotSection._file_replaces_model
+    return [(("robot", *loc), value, expected) for loc, value, expected
+            in robot_source_problems(values["model"], values["urdf"], values["mjcf"])]  # fmt: skip
 
 
 def _sensing_problems(get, T: Any, K: Any) -> list[tuple[tuple[str | int, ...], Any, str]]:

@@ -72,6 +72,26 @@ def payload_time_problem(payload_kg: float, payload_added_at_s: float) -> str | 
     return None
 
 
+def robot_source_problems(model, urdf, mjcf) -> list:
+    """``[robot]``'s rules between its fields (the section's validator and the scenario's
+    cross-field pass): exactly one of ``model``, ``urdf``, ``mjcf``, and a ``model`` that names a
+    robot. At most one problem, as ``(path in the section, value, expected)``."""
+    given = {k: v for k, v in (("model", model), ("urdf", urdf), ("mjcf", mjcf)) if v is not None}
+    if len(given) != 1:
+        return [((), given, "exactly one of robot.model, robot.urdf, robot.mjcf")]
+    names = _bundled_names()
+    if model is not None and model not in names:
+        from ..robots.loader import BUNDLED
+
+        close = difflib.get_close_matches(model, names, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        more = len(names) - len(BUNDLED)
+        extra = (f" or one of the {more} URDFs of example-robot-data" if more
+                 else " (pip install 'tdsmc[robots]' adds example-robot-data's)")  # fmt: skip
+        return [(("model",), model, f"one of {', '.join(map(repr, BUNDLED))}{extra}{hint}")]
+    return []
+
+
 def _bundled_names() -> tuple[str, ...]:
     """Every robot name (the bundled ones and an installed example-robot-data's):
     :func:`tdsmc.robots.loader.robot_names`, the lookup of every entry point."""
@@ -116,25 +136,9 @@ class RobotSection(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> RobotSection:
-        given = [k for k in ("model", "urdf", "mjcf") if getattr(self, k) is not None]
-        if len(given) != 1:
-            raise _Problems(
-                [((), {k: getattr(self, k) for k in given},
-                  "exactly one of robot.model, robot.urdf, robot.mjcf")]  # fmt: skip
-            )
-        names = _bundled_names()
-        if self.model is not None and self.model not in names:
-            from ..robots.loader import BUNDLED
-
-            close = difflib.get_close_matches(self.model, names, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            more = len(names) - len(BUNDLED)
-            extra = (f" or one of the {more} URDFs of example-robot-data" if more
-                     else " (pip install 'tdsmc[robots]' adds example-robot-data's)")  # fmt: skip
-            raise _Problems(
-                [(("model",), self.model,
-                  f"one of {', '.join(map(repr, BUNDLED))}{extra}{hint}")]  # fmt: skip
-            )
+        problems = robot_source_problems(self.model, self.urdf, self.mjcf)
+        if problems:
+            raise _Problems(problems)
         return self
 
     @property
