@@ -511,7 +511,8 @@ def _fake_result(n=2, adaptive=False, tau_max=5.0, rho=False, payload_at=0.0):
     if rho:
         internals["rho"] = np.full((11, n), 0.1)
     sc = SimpleNamespace(tau_max_array=lambda: np.full(n, tau_max),
-                         uncertainty=SimpleNamespace(payload_added_at_s=payload_at))  # fmt: skip
+                         uncertainty=SimpleNamespace(payload_added_at_s=payload_at),
+                         time=SimpleNamespace(sample_time_s=0.1))  # fmt: skip
     return SimpleNamespace(q=np.zeros((11, n)), e=e, t=t, tau_applied=tau, internals=internals,
                            scenario=sc, controller="proposed", plant="closed-form",
                            message="completed", rmse=[1e-3] * n, rmse_window=(0.0, 1.0))  # fmt: skip
@@ -555,10 +556,18 @@ def test_overview_figure_marks_a_payload_added_mid_run():
     assert "payload added at 0.5 s" in [t.get_text() for t in axes[0, 1].get_legend().get_texts()]
     assert "; payload added at 0.5 s;" in fig._suptitle.get_text()
     plt.close(fig)
-    fig = F.overview_figure(_fake_result(n=2))  # none: nothing marked
-    assert not [ln for ax in fig.axes for ln in ax.lines if ln.get_linestyle() == "-."]
-    assert "payload" not in fig._suptitle.get_text()
+    # between samples: marked where the loop changes the plant, the next sample
+    fig = F.overview_figure(_fake_result(n=1, payload_at=0.55))
+    assert fig.axes[0].lines[-1].get_xdata()[0] == pytest.approx(0.6, abs=1e-15)
+    assert "; payload added at 0.6 s;" in fig._suptitle.get_text()
     plt.close(fig)
+    # none, or after the run's last sample (a run that ended early): nothing marked
+    for res in (_fake_result(n=2), _fake_result(n=2, payload_at=1.05)):
+        fig = F.overview_figure(res)
+        assert not [ln for ax in fig.axes for ln in ax.lines if ln.get_linestyle() == "-."]
+        assert "payload" not in fig._suptitle.get_text()
+        assert fig.axes[0].get_xlim()[1] < 1.1  # the axis is the run's
+        plt.close(fig)
 
 
 def test_overview_figure_of_an_adaptive_run():

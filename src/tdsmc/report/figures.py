@@ -59,8 +59,7 @@ def overview_figure(res):
     fig, axes = plt.subplots(rows, n, figsize=(4.2 * n, 3.2 * rows), sharex=True, squeeze=False)
     tau_max = res.scenario.tau_max_array()
     exits = funnel_exit_time(res.t, res.e, rho) if rho is not None else None
-    # a payload added mid-run (uncertainty.payload_added_at_s): the plant changes there
-    payload_at = res.scenario.uncertainty.payload_added_at_s or None
+    payload_at = _payload_time(res)
     for i in range(n):
         ax = axes[0, i]
         ax.semilogy(
@@ -77,7 +76,7 @@ def overview_figure(res):
         if payload_at is not None:
             for a in axes[:, i]:
                 a.axvline(payload_at, color="tab:gray", ls="-.", lw=0.9,
-                          label=f"payload added at {payload_at:g} s" if a is ax else None)  # fmt: skip
+                          label=f"payload added at {payload_at:.6g} s" if a is ax else None)  # fmt: skip
         ax.set_title(f"joint {i + 1}: tracking error")
         ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
         ax.set_xlabel("t (s)")
@@ -103,13 +102,29 @@ def overview_figure(res):
             _beta_axes(axes[2, i], res, i)
     rm = ", ".join(f"{v:.2e}" for v in res.rmse)
     left = "; the error left the funnel" if exits is not None and np.isfinite(exits).any() else ""
-    payload = f"; payload added at {payload_at:g} s" if payload_at is not None else ""
+    payload = f"; payload added at {payload_at:.6g} s" if payload_at is not None else ""
     fig.suptitle(
         f"{res.controller} on {res.plant}: {res.message}{left}{payload}; RMSE {res.rmse_window} s"
         f" = [{rm}] rad"
     )
     fig.tight_layout()
     return fig
+
+
+def _payload_time(res) -> float | None:
+    """The time the plant took on a payload added mid-run (``uncertainty.payload_added_at_s``):
+    the first sample at or after it, where the loop changes the plant
+    (:func:`tdsmc.resolve.tables.change_step`); None without one, or when the run ended before
+    it (diverged, or stopped)."""
+    from ..resolve.tables import change_step
+
+    t_at = float(res.scenario.uncertainty.payload_added_at_s)
+    if not t_at > 0.0:
+        return None
+    k = change_step(t_at, float(res.scenario.time.sample_time_s))
+    if k >= len(res.t):
+        return None
+    return float(res.t[k])
 
 
 def _adaptive_axes(ax, res, i):

@@ -73,9 +73,25 @@ class ScenarioError(ValueError):
         if raw is not None and isinstance(data, Mapping):
             lines.extend(
                 f"{_dotted(loc)}: got {_show(v)}; expected {what}"
-                for loc, v, what in raw(data, [tuple(e["loc"]) for e in errors])
+                for loc, v, what in raw(data, _error_locs(errors))
             )
         return cls(lines, source=source)
+
+
+def _error_locs(errors) -> list[tuple[str | int, ...]]:
+    """Where validation failed: an error's location, or for a model validator's
+    :class:`_Problems` (a section's rule between its fields) the location of each field it
+    names, not the whole section's (so that the section's other fields still take part in the
+    cross-field rules)."""
+    out: list[tuple[str | int, ...]] = []
+    for e in errors:
+        loc = tuple(e["loc"])
+        err = e.get("ctx", {}).get("error")
+        if e["type"] == "value_error" and isinstance(err, _Problems):
+            out.extend(loc + tuple(rel) for rel, _, _ in err.problems)
+        else:
+            out.append(loc)
+    return out
 
 
 def _show(v: Any, limit: int = 120) -> str:

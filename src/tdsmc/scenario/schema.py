@@ -476,6 +476,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     inverted = None if isinstance(window, _Bad) else rmse_window_problem(window)
     if inverted:
         problems.append((("metrics", "rmse_window_s"), window, inverted))
+        window = _BAD  # as when the section's rule fails: its end is not checked further
     payload, added_at = get(("uncertainty", "payload_kg")), get(("uncertainty", "payload_added_at_s"))
     if not isinstance(payload, _Bad) and not isinstance(added_at, _Bad):
         nothing = payload_time_problem(payload, added_at)
