@@ -235,7 +235,7 @@ def test_joint_limit_path_names_the_worst_joint(tmp_path):
     (msg,) = _problems({"robot": {"urdf": str(p)},
                         "reference": {"offset_m": [0.5, 0.0, 0.3], "amplitude_m": [0.02, 0.4, 0.1]}})  # fmt: skip
     assert msg.startswith("reference: got offset_m = [0.5, 0.0, 0.3], amplitude_m = [0.02, 0.4, "
-                          "0.1]; the joint path leaves joint j3's position limit 2 at t = ")  # fmt: skip
+                          "0.1]; the joint path leaves the position limit 2 of joint 'j3' at t = ")  # fmt: skip
     # the named point is the worst one: recompute it with the IK
     robot = tdsmc.load_robot(str(p))
     spec = ReferenceSection(offset_m=(0.5, 0.0, 0.3), amplitude_m=(0.02, 0.4, 0.1))

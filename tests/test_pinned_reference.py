@@ -361,7 +361,7 @@ def test_limits_and_singularity_of_a_solved_path_both_sides():
     q[4, 2] = float(np.nextafter(hi[2], np.inf))
     out = _problems(sc, q=q)
     assert [(p[1], p[2]) for p in out] == [("joint_limit", 4)]
-    assert "the joint path leaves joint elbow_joint's position limit" in out[0][0]
+    assert "the joint path leaves the position limit" in out[0][0] and "of joint 'elbow_joint'" in out[0][0]
     vmax = np.asarray(rb.velocity_limit)
     qd = path.qd.copy()
     qd[6, 0] = -vmax[0]

@@ -78,9 +78,19 @@ def test_check_joint_task_position_limits_both_sides():
     assert R.check_joint_task(_spec([-0.5], [0.5], [1.0]), rb) == []  # c - a == lo
     up = R.check_joint_task(_spec([0.5], [0.5 + 1e-15], [1.0]), rb)
     assert len(up) == 1 and up[0][0] == ("joint_reference", "amplitude_rad", 0)
-    assert "inside the limits [-1, 1] rad of joint 'j0' (center 0.5)" in up[0][2]
+    assert up[0][2] == ("an amplitude <= 0.5 (center +- amplitude inside the limits [-1, 1] rad "
+                        "of joint 'j0', center 0.5)")  # fmt: skip
     lo = R.check_joint_task(_spec([-0.5], [0.5 + 1e-15], [1.0]), rb)
     assert len(lo) == 1 and lo[0][1] == 0.5 + 1e-15
+
+
+def test_check_joint_task_a_centre_outside_the_limits_is_the_centres_problem():
+    rb = fake(lo=[-1.0], hi=[1.0], vmax=[100.0])
+    assert R.check_joint_task(_spec([1.0], [0.0], [1.0]), rb) == []  # on the limit, still
+    for c in (np.nextafter(1.0, 2.0), np.nextafter(-1.0, -2.0)):
+        (p,) = R.check_joint_task(_spec([c], [0.0], [1.0]), rb)
+        assert p == (("joint_reference", "center_rad", 0), c,
+                     "a centre inside the limits [-1, 1] rad of joint 'j0'")  # fmt: skip
 
 
 def test_check_joint_task_speed_limit_both_sides():
@@ -88,7 +98,8 @@ def test_check_joint_task_speed_limit_both_sides():
     assert R.check_joint_task(_spec([0.0, 0.0], [1.0, 0.5], [2.0, 2.0]), rb) == []  # == vmax
     p = R.check_joint_task(_spec([0.0, 0.0], [1.0, 0.5], [2.0, np.nextafter(2.0, 3)]), rb)
     assert len(p) == 1 and p[0][0] == ("joint_reference", "omega_rad_s", 1)
-    assert "velocity limit 1 rad/s of joint 'b'" in p[0][2]
+    assert p[0][2] == ("omega <= 2 rad/s at amplitude 0.5 (the peak speed amplitude * omega = 1 "
+                       "rad/s is above the velocity limit 1 rad/s of joint 'b')")  # fmt: skip
 
 
 def test_check_joint_task_lengths():

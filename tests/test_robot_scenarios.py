@@ -168,9 +168,9 @@ def test_a_joint_task_outside_the_limits_is_rejected(arms):
         sc.with_overrides({"joint_reference.amplitude_rad": [0.1, 2.5],
                            "joint_reference.omega_rad_s": [30.0, 0.5]})  # fmt: skip
     msg = str(info.value)
-    assert "joint_reference.amplitude_rad.1: got 2.5; expected center +- amplitude inside the " \
-        "limits [-2, 2] rad of joint 'j2'" in msg
-    assert "joint_reference.omega_rad_s.0: got 30.0; expected a peak speed" in msg
+    assert "joint_reference.amplitude_rad.1: got 2.5; expected an amplitude <= 2 (center +- " \
+        "amplitude inside the limits [-2, 2] rad of joint 'j2', center 0)" in msg
+    assert "joint_reference.omega_rad_s.0: got 30.0; expected omega <= " in msg
 
 
 def test_a_cartesian_reference_for_a_urdf_robot_is_rejected(arms):

@@ -184,8 +184,8 @@ def _ik_problems(path, robot, spec: ReferenceSection, t, x) -> list[tuple[str, s
         margin, joint, tk, qv, bound = pos
         k = int(np.searchsorted(t, tk))
         out.append((
-            f"reference: got {_show_ref(spec)}; the joint path leaves joint {joint}'s position "
-            f"limit {bound:.6g} at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): q = {qv:.6g}, "
+            f"reference: got {_show_ref(spec)}; the joint path leaves the position limit "
+            f"{bound:.6g} of joint {joint!r} at t = {tk:.6g} s (x = {_fmt_pt(x[k])} m): q = {qv:.6g}, "
             f"{-margin:.4g} beyond it (the worst point); expected a path whose IK solution "
             f"stays inside every joint's limits", "joint_limit", k))  # fmt: skip
     if spd is not None and spd[0] > 1.0:

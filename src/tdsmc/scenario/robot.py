@@ -202,14 +202,19 @@ def check_joint_task(spec, robot) -> list:
     vmax = np.asarray(robot.velocity_limit, dtype=np.float64)
     for i, name in enumerate(robot.joint_names):
         c, a, w = spec.center_rad[i], spec.amplitude_rad[i], spec.omega_rad_s[i]
-        if c - a < lo[i] or c + a > hi[i]:
+        limits = f"the limits [{lo[i]:.6g}, {hi[i]:.6g}] rad of joint {name!r}"
+        if not lo[i] <= c <= hi[i]:  # the centre itself is outside: no amplitude would do
+            problems.append((("joint_reference", "center_rad", i), c,
+                             f"a centre inside {limits}"))  # fmt: skip
+        elif c - a < lo[i] or c + a > hi[i]:
             problems.append((("joint_reference", "amplitude_rad", i), a,
-                             f"center +- amplitude inside the limits [{lo[i]:.6g}, {hi[i]:.6g}] "
-                             f"rad of joint {name!r} (center {c:.6g})"))  # fmt: skip
+                             f"an amplitude <= {min(c - lo[i], hi[i] - c):.6g} (center +- "
+                             f"amplitude inside {limits}, center {c:.6g})"))  # fmt: skip
         if a * w > vmax[i]:
             problems.append((("joint_reference", "omega_rad_s", i), w,
-                             f"a peak speed amplitude * omega = {a * w:.6g} rad/s <= the "
-                             f"velocity limit {vmax[i]:.6g} rad/s of joint {name!r}"))  # fmt: skip
+                             f"omega <= {vmax[i] / a:.6g} rad/s at amplitude {a:.6g} (the peak "
+                             f"speed amplitude * omega = {a * w:.6g} rad/s is above the velocity "
+                             f"limit {vmax[i]:.6g} rad/s of joint {name!r})"))  # fmt: skip
     return problems
 
 
