@@ -112,8 +112,10 @@ def test_bad_change_is_refused_before_the_run():
     with pytest.raises(ScenarioError, match=r"uncertainty.payload_added_at_s: got 1.0; expected 0 "
                        r"when there is no payload"):  # fmt: skip
         Scenario().replace("uncertainty.payload_added_at_s", 1.0)
-    with pytest.raises(ScenarioError, match=r"payload_added_at_s: got 0.6; expected a time inside"):
+    with pytest.raises(ScenarioError, match=r"payload_added_at_s: got 0.6; expected a time inside "
+                       r"the run, 0 < t <= time.duration_s - time.sample_time_s = 0.599 s$"):  # fmt: skip
         preflight(_scenario("ur5", t_change=0.6), "proposed")
+    preflight(_scenario("ur5", t_change=0.599), "proposed")  # the bound itself is inside
     with pytest.raises(ScenarioError, match=r"payload_added_at_s: got 0.3; expected 0 with the "
                        r"MuJoCo plant"):  # fmt: skip
         preflight(_scenario("ur5"), "proposed", plant="mujoco")

@@ -232,10 +232,11 @@ def plant_change_problems(sc: Scenario, plants=("closed-form",)) -> list[str]:
         return []
     out = []
     t = float(unc.payload_added_at_s)
-    T, K = float(sc.time.duration_s), float(sc.time.sample_time_s)
+    K = float(sc.time.sample_time_s)
     if not change_step(t, K) < sc.n_steps - 1:
+        last = (sc.n_steps - 2) * K  # the last sample whose interval is stepped (T - K)
         out.append(f"uncertainty.payload_added_at_s: got {_show(t)}; expected a time inside the "
-                   f"run, 0 < t < time.duration_s - time.sample_time_s = {T - K!r} s")  # fmt: skip
+                   f"run, 0 < t <= time.duration_s - time.sample_time_s = {last:.6g} s")  # fmt: skip
     if "mujoco" in plants:
         out.append(f"uncertainty.payload_added_at_s: got {_show(t)}; expected 0 with the MuJoCo "
                    "plant (a payload added mid-run is simulated on the compiled plant only: "
