@@ -408,3 +408,45 @@ def _env():
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "tdsmc", *args], capture_output=True,
                           text=True, env=_env(), timeout=600)  # fmt: skip
+
+
+def test_the_robots_rules_are_reported_with_another_field_invalid(tmp_path):
+    """Any invalid field hid the rules that need the robot's file (per-joint lengths, missing
+    torque limits, the disturbance's joints, the joint task within the limits): a file with
+    one more error reported fewer problems. Without one, the robot's defaults raise nothing."""
+    def problems(data):
+        with pytest.raises(ScenarioError) as e:
+            Scenario.from_dict(data)
+        return e.value.problems
+
+    bad = {"time": {"substeps": 0}}
+    substeps = "time.substeps: got 0; expected an integer in 1..1000"
+    for robot in ({"model": "panda"}, {"model": "ur5"}):  # the robot's defaults: nothing more
+        assert problems({"robot": robot, **bad}) == [substeps]
+    assert problems({"robot": {"model": "ur5"}, "reference": {"omega_rad_s": [1, 1, 1]}, **bad}) \
+        == [substeps]  # a Cartesian task: no joint task to judge
+    got = problems({"robot": {"model": "panda"}, "uncertainty": {"damping": [1.0, 2.0]}, **bad})
+    assert got == [substeps, "uncertainty.damping: got [1.0, 2.0]; expected a list of 7 numbers "
+                             "(one per joint of panda)"]  # fmt: skip
+    term = {"joint": 9, "amplitude": 1.0, "omega_rad_s": 1.0}
+    got = problems({"robot": {"model": "ur5"}, "disturbance": {"terms": [term]}, **bad})
+    assert got[1] == "disturbance.terms.0.joint: got 9; expected a joint index in 0..5 (ur5 has " \
+                     "6 joints)"  # fmt: skip
+    task = {"center_rad": [0, -0.78, 0, -2.35, 0, 1.57, 0.78], "phase_rad": [0] * 7,
+            "amplitude_rad": [0.5, 3.0, 0.5, 0.3, 0.5, 0.4, 0.5],
+            "omega_rad_s": [0.6, 0.8, 1.0, 30, 1.4, 1.6, 1.8]}  # fmt: skip
+    alone = problems({"robot": {"model": "panda"}, "joint_reference": task})
+    assert len(alone) == 3
+    assert problems({"robot": {"model": "panda"}, "joint_reference": task, **bad}) == [substeps, *alone]
+    p = tmp_path / "nolimit.xml"  # a joint without a torque limit: asked for, as when valid
+    p.write_text("""<mujoco model="nolimit"><worldbody>
+      <body name="l1" pos="0 0 0.3"><joint name="j1" axis="0 1 0" range="-2 2"/>
+        <inertial mass="2" pos="0.15 0 0" diaginertia="0.01 0.02 0.02"/>
+        <body name="l2" pos="0.3 0 0"><joint name="j2" axis="0 1 0" range="-2 2" actuatorfrcrange="-9 9"/>
+          <inertial mass="1" pos="0.15 0 0" diaginertia="0.01 0.01 0.002"/></body></body>
+      </worldbody><actuator><position name="a1" joint="j1" kp="100"/></actuator></mujoco>""")
+    got = problems({"robot": {"mjcf": str(p)}, **bad})
+    assert got[0] == substeps and got[1].startswith("limits.tau_max: got nothing") and len(got) == 2
+    assert problems({"robot": {"mjcf": str(p)}, "limits": {"tau_max": [40, 9]}, **bad}) == [substeps]
+    got = problems({"robot": {"mjcf": str(tmp_path / "missing.xml")}, **bad})
+    assert got[0] == substeps and got[1].startswith("robot.mjcf: got ") and "a loadable robot" in got[1]

@@ -155,11 +155,7 @@ class Scenario(_Model):
             try:
                 robot = self.robot_info()
             except ValueError as exc:
-                if self.robot.end_effector is not None and str(exc).startswith("ee_frame"):
-                    return [(("robot", "end_effector"), self.robot.end_effector,
-                             f"a frame of {model}: {str(exc).partition('; expected ')[2]}")]  # fmt: skip
-                key = next(k for k in ("model", "urdf", "mjcf") if getattr(self.robot, k))
-                return [(("robot", key), self.robot.source, f"a loadable robot: {exc}")]
+                return [_load_problem(self.robot, exc)]
         if not closed_form:  # the closed form's per-joint fields: _cross_problems
             n = robot.n_dof
             missing = missing_limits(self.robot.display_name, self.limits, robot)
@@ -238,7 +234,67 @@ class Scenario(_Model):
         """The cross-field problems of raw (unvalidated) ``data`` among the fields that did
         validate (``bad_locs``: where validation failed), so that one error lists them all
         (:meth:`ScenarioError.from_validation_error`)."""
-        return _cross_problems(_raw_getter(data, bad_locs))
+        return _cross_problems(_raw_getter(data, bad_locs)) + cls._robot_problems_of_raw_data(
+            data, bad_locs
+        )
+
+    @classmethod
+    def _robot_problems_of_raw_data(cls, data: Mapping[str, Any], bad_locs):
+        """:meth:`_robot_problems`' rules that need the robot (its file loaded), on raw data
+        whose other fields failed: the per-joint lengths and torque limits of a robot other than
+        the paper's closed form (which :func:`_cross_problems` covers), the disturbance's
+        joints, the joint task within the limits. Only a ``[robot]`` that validated is loaded;
+        the robot's defaults are merged in first as validation did (``_robot_defaults``), and
+        only the fields the data has (or the robot's defaults give) are judged."""
+        get0 = _raw_getter(data, bad_locs)
+        raw_robot = get0(("robot",))
+        if isinstance(raw_robot, _Bad):
+            return []
+        try:
+            section = (raw_robot if isinstance(raw_robot, RobotSection)
+                       else RobotSection.model_validate(raw_robot))  # fmt: skip
+        except (ValidationError, ValueError, TypeError):
+            return []
+        closed_form = section.model in ROBOT_N_DOF and not section.locked_joints
+        merged = cls._robot_defaults(data)
+        if not isinstance(merged, Mapping) or (closed_form and "joint_reference" not in merged):
+            return []
+        try:
+            robot = load_robot_cached(section)
+        except ValueError as exc:
+            return [_load_problem(section, exc)]
+        get = _raw_getter(merged, bad_locs)
+        model, n = section.display_name, robot.n_dof
+        problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+        if not closed_form:
+            limits = merged.get("limits")
+            given = isinstance(limits, Mapping) and "tau_max" in limits
+            if not given and not isinstance(get(("limits",), False), _Bad):
+                problems.extend(missing_limits(model, LimitsSection(), robot))
+            for sec, key in PER_JOINT_FIELDS:
+                table = merged.get(sec)
+                if not (isinstance(table, Mapping) and key in table):
+                    continue  # absent: the robot's default, or the paper's (not judged)
+                v = get((sec, key))
+                if isinstance(v, (list, tuple)) and len(v) != n:
+                    problems.append(
+                        ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
+                    )
+            terms = get(("disturbance", "terms"), False)
+            for i in range(len(terms) if isinstance(terms, (list, tuple)) else 0):
+                joint = get(("disturbance", "terms", i, "joint"))
+                if isinstance(joint, int) and not isinstance(joint, bool) and joint >= n:
+                    problems.append((("disturbance", "terms", i, "joint"), joint,
+                                     f"a joint index in 0..{n - 1} ({model} has {n} joints)"))  # fmt: skip
+        raw_task = get(("joint_reference",))
+        if isinstance(raw_task, Mapping):
+            try:
+                task = JointReferenceSection.model_validate(raw_task)
+            except (ValidationError, ValueError, TypeError):
+                task = None
+            if task is not None:
+                problems.extend(check_joint_task(task, robot))
+        return problems
 
     @classmethod
     def from_toml(
@@ -416,6 +472,9 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     n = ROBOT_N_DOF.get(model) if isinstance(model, str) else None
     if get(("robot", "locked_joints")):  # any other robot: Scenario._robot_problems
         n = None
+    if any(not isinstance(f, _Bad) and f is not None
+           for f in (get(("robot", "urdf")), get(("robot", "mjcf")))):  # fmt: skip
+        n = None  # a robot file (the absent model is not the paper's): its own rules
     if n is not None:
         for sec, key in PER_JOINT_FIELDS:
             v = get((sec, key))
@@ -498,6 +557,16 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                 )
             )
     return problems
+
+
+def _load_problem(section: RobotSection, exc: ValueError) -> tuple[tuple[str, ...], Any, str]:
+    """The problem of a ``[robot]`` whose robot does not load (its end effector, or its file)."""
+    model = section.display_name
+    if section.end_effector is not None and str(exc).startswith("ee_frame"):
+        return (("robot", "end_effector"), section.end_effector,
+                f"a frame of {model}: {str(exc).partition('; expected ')[2]}")  # fmt: skip
+    key = next(k for k in ("model", "urdf", "mjcf") if getattr(section, k))
+    return (("robot", key), section.source, f"a loadable robot: {exc}")
 
 
 def _robot_source_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
