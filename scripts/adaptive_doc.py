@@ -274,28 +274,16 @@ def targets_block(data: dict) -> str:
         r = ratio("fara_at2/ideal", a)
         cells.append("diverged" if r is None else f"{r:.3g}x: {mark(r <= 1.2)}")
     lines.append("| FARA AT2, paper scenario: RMSE <= 1.2x | " + " | ".join(cells) + " |")
-    robots = _robots(cost)
-    cells = []
-    for a in ADAPTIVE:
-        w = max(cost[r][a]["ratio"] for r in robots)
-        cells.append(f"{w:.2f}x: {mark(w <= TARGET)}")
-    lines.append(
-        f"| step <= {TARGET}x the proposed step as it is now (worst of the three arms) | "
-        + " | ".join(cells)
-        + " |"
-    )
+    def step_row(against: str, rows: dict, robots: list, key: str) -> str:
+        worst = [max(rows[r][a][key] for r in robots) for a in ADAPTIVE]
+        return (f"| step <= {TARGET}x the proposed step {against} (worst of the three arms) | "
+                + " | ".join(f"{w:.2f}x: {mark(w <= TARGET)}" for w in worst) + " |")  # fmt: skip
+
+    lines.append(step_row("as it is now", cost, _robots(cost), "ratio"))
     day = cost.get("issue_day")
     if day is not None:  # the issue's wording: "today's proposed step", the day it was filed
         days = [r for r in day if isinstance(day[r], dict)]
-        cells = []
-        for a in ADAPTIVE:
-            w = max(day[r][a]["ratio_to_issue_day"] for r in days)
-            cells.append(f"{w:.2f}x: {mark(w <= TARGET)}")
-        lines.append(
-            f"| step <= {TARGET}x the proposed step of the issue's day (worst of the three arms) | "
-            + " | ".join(cells)
-            + " |"
-        )
+        lines.append(step_row("of the issue's day", day, days, "ratio_to_issue_day"))
     left = [c for c, row in acc.items() if row["ppc"].get("funnel_left")]
     cells = ["" for _ in ADAPTIVE]
     cells[ADAPTIVE.index("ppc")] = f"left in {len(left)} of {len(acc)} runs: " + mark(not left)

@@ -197,14 +197,18 @@ def test_mjcf_torque_limits_come_from_actuators_and_joints():
     assert sc.limits.tau_max == (150.0,) * 3 + (28.0,) * 3
 
 
-def test_an_mjcf_arm_without_limits_is_asked_for_them(tmp_path):
-    p = tmp_path / "nolimit.xml"
-    p.write_text("""<mujoco model="nolimit"><worldbody>
+#: a 2-joint MJCF arm whose first joint has no torque limit (an actuator without forcerange)
+NOLIMIT_MJCF = """<mujoco model="nolimit"><worldbody>
       <body name="l1" pos="0 0 0.3"><joint name="j1" axis="0 1 0" range="-2 2"/>
         <inertial mass="2" pos="0.15 0 0" diaginertia="0.01 0.02 0.02"/>
         <body name="l2" pos="0.3 0 0"><joint name="j2" axis="0 1 0" range="-2 2" actuatorfrcrange="-9 9"/>
           <inertial mass="1" pos="0.15 0 0" diaginertia="0.01 0.01 0.002"/></body></body>
-      </worldbody><actuator><position name="a1" joint="j1" kp="100"/></actuator></mujoco>""")
+      </worldbody><actuator><position name="a1" joint="j1" kp="100"/></actuator></mujoco>"""
+
+
+def test_an_mjcf_arm_without_limits_is_asked_for_them(tmp_path):
+    p = tmp_path / "nolimit.xml"
+    p.write_text(NOLIMIT_MJCF)
     with pytest.raises(ScenarioError) as e:
         Scenario.for_robot(p)
     msg = str(e.value)
@@ -439,12 +443,7 @@ def test_the_robots_rules_are_reported_with_another_field_invalid(tmp_path):
     assert len(alone) == 3
     assert problems({"robot": {"model": "panda"}, "joint_reference": task, **bad}) == [substeps, *alone]
     p = tmp_path / "nolimit.xml"  # a joint without a torque limit: asked for, as when valid
-    p.write_text("""<mujoco model="nolimit"><worldbody>
-      <body name="l1" pos="0 0 0.3"><joint name="j1" axis="0 1 0" range="-2 2"/>
-        <inertial mass="2" pos="0.15 0 0" diaginertia="0.01 0.02 0.02"/>
-        <body name="l2" pos="0.3 0 0"><joint name="j2" axis="0 1 0" range="-2 2" actuatorfrcrange="-9 9"/>
-          <inertial mass="1" pos="0.15 0 0" diaginertia="0.01 0.01 0.002"/></body></body>
-      </worldbody><actuator><position name="a1" joint="j1" kp="100"/></actuator></mujoco>""")
+    p.write_text(NOLIMIT_MJCF)
     got = problems({"robot": {"mjcf": str(p)}, **bad})
     assert got[0] == substeps and got[1].startswith("limits.tau_max: got nothing") and len(got) == 2
     assert problems({"robot": {"mjcf": str(p)}, "limits": {"tau_max": [40, 9]}, **bad}) == [substeps]
