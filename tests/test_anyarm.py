@@ -449,3 +449,28 @@ def test_the_robots_rules_are_reported_with_another_field_invalid(tmp_path):
     assert problems({"robot": {"mjcf": str(p)}, "limits": {"tau_max": [40, 9]}, **bad}) == [substeps]
     got = problems({"robot": {"mjcf": str(tmp_path / "missing.xml")}, **bad})
     assert got[0] == substeps and got[1].startswith("robot.mjcf: got ") and "a loadable robot" in got[1]
+    # found by a second hostile pass: the scenario's own problems alone (every field valid) are
+    # not judged again (the missing limits were listed twice) ...
+    (only,) = problems({"robot": {"mjcf": str(p)}})
+    assert only.startswith("limits.tau_max: got nothing")
+    got = problems({"robot": {"mjcf": str(p)}, "metrics": {"chattering_cutoff_hz": 600.0}})
+    assert len(got) == 2 and len(set(got)) == 2
+    # ... a robot file that fails is not the paper's 3 joints ...
+    six = {"friction": {"viscous": [1.0] * 6}}
+    for robot in ({"urdf": str(tmp_path / "missing.urdf")}, {"mjcf": 5}):
+        (only,) = problems({"robot": robot, **six})
+        assert only.startswith(f"robot.{next(iter(robot))}: got ")
+    # ... and sections given as objects are judged as tables are
+    from tdsmc.scenario.sections import LimitsSection, SensorsSection
+
+    limits = LimitsSection(tau_max=(40.0, 9.0))
+    Scenario(robot={"mjcf": str(p)}, limits=limits)
+    with pytest.raises(ScenarioError) as e:
+        Scenario(robot={"mjcf": str(p)}, limits=limits, seed=-1)
+    assert [x.split(":")[0] for x in e.value.problems] == ["seed"]
+    noise = SensorsSection(position_noise_std_rad=(1e-6, 1e-6))
+    for extra in ({}, {"seed": -1}):
+        with pytest.raises(ScenarioError) as e:
+            Scenario(robot={"model": "panda"}, sensors=noise, **extra)
+        assert e.value.problems[-1].startswith("sensors.position_noise_std_rad: got [1e-06, 1e-06]; "
+                                               "expected a list of 7 numbers")  # fmt: skip

@@ -79,15 +79,16 @@ class ScenarioError(ValueError):
 
 
 def _error_locs(errors) -> list[tuple[str | int, ...]]:
-    """Where validation failed: an error's location, or for a model validator's
-    :class:`_Problems` (a section's rule between its fields) the location of each field it
-    names, not the whole section's (so that the section's other fields still take part in the
-    cross-field rules)."""
+    """Where validation failed: an error's location, or for a section's model validator's
+    :class:`_Problems` (its rule between its fields) the location of each field it names, not
+    the whole section's (so that the section's other fields still take part in the cross-field
+    rules). The root's own ``_Problems`` (loc ``()``: every field valid, so the scenario's rules
+    all ran and reported) stays the root: nothing is judged again."""
     out: list[tuple[str | int, ...]] = []
     for e in errors:
         loc = tuple(e["loc"])
         err = e.get("ctx", {}).get("error")
-        if e["type"] == "value_error" and isinstance(err, _Problems):
+        if loc and e["type"] == "value_error" and isinstance(err, _Problems):
             out.extend(loc + tuple(rel) for rel, _, _ in err.problems)
         else:
             out.append(loc)

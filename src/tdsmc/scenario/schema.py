@@ -267,13 +267,12 @@ class Scenario(_Model):
         model, n = section.display_name, robot.n_dof
         problems: list[tuple[tuple[str | int, ...], Any, str]] = []
         if not closed_form:
-            limits = merged.get("limits")
-            given = isinstance(limits, Mapping) and "tau_max" in limits
-            if not given and not isinstance(get(("limits",), False), _Bad):
+            if not _given(merged.get("limits"), "tau_max") and not isinstance(
+                get(("limits",), False), _Bad
+            ):
                 problems.extend(missing_limits(model, LimitsSection(), robot))
             for sec, key in PER_JOINT_FIELDS:
-                table = merged.get(sec)
-                if not (isinstance(table, Mapping) and key in table):
+                if not _given(merged.get(sec), key):
                     continue  # absent: the robot's default, or the paper's (not judged)
                 v = get((sec, key))
                 if isinstance(v, (list, tuple)) and len(v) != n:
@@ -472,9 +471,8 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     n = ROBOT_N_DOF.get(model) if isinstance(model, str) else None
     if get(("robot", "locked_joints")):  # any other robot: Scenario._robot_problems
         n = None
-    if any(not isinstance(f, _Bad) and f is not None
-           for f in (get(("robot", "urdf")), get(("robot", "mjcf")))):  # fmt: skip
-        n = None  # a robot file (the absent model is not the paper's): its own rules
+    if any(f is not None for f in (get(("robot", "urdf")), get(("robot", "mjcf")))):
+        n = None  # a robot file, even one that failed (the absent model is not the paper's)
     if n is not None:
         for sec, key in PER_JOINT_FIELDS:
             v = get((sec, key))
@@ -557,6 +555,13 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                 )
             )
     return problems
+
+
+def _given(table: Any, key: str) -> bool:
+    """``key`` set in a section given as a table (raw data) or as a section object."""
+    if isinstance(table, BaseModel):
+        return key in table.model_fields_set
+    return isinstance(table, Mapping) and key in table
 
 
 def _load_problem(section: RobotSection, exc: ValueError) -> tuple[tuple[str, ...], Any, str]:
