@@ -110,6 +110,12 @@ TARGETS: dict[str, list[str]] = {
     "src/tdsmc/scenario/schema.py": [
         "tests/test_pinned_scenario.py",
         "tests/test_pinned_scenario_robot.py",
+        "tests/test_pinned_scenario_files.py",
+    ],
+    "src/tdsmc/scenario/cross.py": [
+        "tests/test_pinned_scenario.py",
+        "tests/test_pinned_scenario_files.py",
+        "tests/test_pinned_scenario_robot.py",
     ],
     "src/tdsmc/scenario/robot.py": ["tests/test_pinned_scenario_robot.py"],
     "src/tdsmc/scenario/toml.py": [

@@ -213,6 +213,27 @@ def test_a_section_rule_alone_is_reported_once(data, neighbour, expected):
     assert ei.value.problems[0].split(": got ")[0] == expected[1].split(": got ")[0]
 
 
+def test_a_section_counts_as_given_by_its_keys_or_its_set_fields():
+    from tdsmc.scenario.cross import _given
+    from tdsmc.scenario.sections import LimitsSection
+
+    assert _given({"tau_max": [1.0]}, "tau_max") and not _given({"x": 1}, "tau_max")
+    assert not _given({}, "tau_max") and not _given(None, "tau_max")
+    assert not _given(["tau_max"], "tau_max")  # a list is not a table
+    assert _given(LimitsSection(tau_max=(1.0,)), "tau_max")
+    assert not _given(LimitsSection(), "tau_max")  # its default is not the user's
+
+
+def test_locked_joints_are_not_judged_as_the_closed_form():
+    # the closed form with joints locked is refused (load its URDF); its per-joint fields are
+    # not judged against the 3 joints of the closed form meanwhile
+    with pytest.raises(ScenarioError) as ei:
+        Scenario.from_dict({"robot": {"model": "fara_at2", "locked_joints": ["j1"]},
+                            "friction": {"viscous": [1.0, 1.0]}, "time": {"substeps": 0}})  # fmt: skip
+    assert ei.value.problems[0].startswith("time.substeps: got 0")
+    assert not any("a list of 3 numbers" in p for p in ei.value.problems)
+
+
 def test_scenario_all_problems_at_once_with_the_cross_field_rules():
     with pytest.raises(ScenarioError) as ei:
         Scenario.from_dict(

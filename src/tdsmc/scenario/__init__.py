@@ -24,8 +24,8 @@ checked by :func:`tdsmc.resolve.resolve` / :func:`tdsmc.preflight` (``tdsmc chec
 
 The package, one job a module (docs/architecture.md): :mod:`~tdsmc.scenario.errors` (the
 rendering of validation errors), :mod:`~tdsmc.scenario.fields` (limits, field types, the model
-base), :mod:`~tdsmc.scenario.sections`, :mod:`~tdsmc.scenario.schema` (:class:`Scenario` and its
-cross-field rules), :mod:`~tdsmc.scenario.robot` (the robot's defaults), :mod:`~tdsmc.scenario.toml`
+base), :mod:`~tdsmc.scenario.sections`, :mod:`~tdsmc.scenario.schema` (:class:`Scenario`),
+:mod:`~tdsmc.scenario.cross` (the cross-field rules, on valid and on raw data), :mod:`~tdsmc.scenario.robot` (the robot's defaults), :mod:`~tdsmc.scenario.toml`
 and :mod:`~tdsmc.scenario.files` (TOML text and files).
 
 Conventions: SI units, angles in radians, time in seconds; joint indices are 0-based; the

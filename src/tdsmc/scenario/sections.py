@@ -45,7 +45,7 @@ class TimeSection(_Model):
 
 
 # The rules between fields of one section, shared by the section's own validator and the
-# scenario's cross-field pass (tdsmc.scenario.schema._cross_problems), which also applies them
+# scenario's cross-field pass (tdsmc.scenario.cross._cross_problems), which also applies them
 # when another field of the section is invalid (pydantic then skips the section's validator):
 # each returns what was expected, or None.
 
