@@ -52,24 +52,7 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
     if any(f is not None for f in (get(("robot", "urdf")), get(("robot", "mjcf")))):
         n = None  # a robot file, even one that failed (the absent model is not the paper's)
     if n is not None:
-        for sec, key in PER_JOINT_FIELDS:
-            v = get((sec, key))
-            if isinstance(v, (list, tuple)) and len(v) != n:
-                problems.append(
-                    ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
-                )
-        terms = get(("disturbance", "terms"), False)
-        n_terms = len(terms) if isinstance(terms, (list, tuple)) else 0  # equivalent (1): terms that are not a list did not validate, so term 0's joint is _BAD  # pragma: no mutate
-        for i in range(n_terms):
-            joint = get(("disturbance", "terms", i, "joint"))
-            if not isinstance(joint, _Bad) and joint >= n:
-                problems.append(
-                    (
-                        ("disturbance", "terms", i, "joint"),
-                        joint,
-                        f"a joint index in 0..{n - 1} ({model} has {n} joints)",
-                    )
-                )
+        problems.extend(_joint_count_problems(get, n, model))
     T, K = get(("time", "duration_s")), get(("time", "sample_time_s"))
     if not isinstance(T, _Bad) and not isinstance(K, _Bad):
         steps = T / K
@@ -132,6 +115,28 @@ def _cross_problems(get) -> list[tuple[tuple[str | int, ...], Any, str]]:
                     f"a number < the Nyquist frequency 0.5 / time.sample_time_s = {nyquist:g} Hz",
                 )
             )
+    return problems
+
+
+def _joint_count_problems(get, n: int, model: str, judged=None) -> list:
+    """The per-joint fields with other than ``n`` entries and the disturbance terms on a joint
+    ``>= n`` (``model`` names the robot in the message); ``judged(sec, key)`` says which
+    per-joint fields to judge (default all). One rule for the closed form's raw or valid data
+    (:func:`_cross_problems`) and any robot's (``Scenario._robot_problems`` and its raw twin)."""
+    problems: list[tuple[tuple[str | int, ...], Any, str]] = []
+    for sec, key in PER_JOINT_FIELDS:
+        if judged is not None and not judged(sec, key):
+            continue
+        v = get((sec, key))
+        if isinstance(v, (list, tuple)) and len(v) != n:
+            problems.append(((sec, key), v, f"a list of {n} numbers (one per joint of {model})"))
+    terms = get(("disturbance", "terms"), False)
+    n_terms = len(terms) if isinstance(terms, (list, tuple)) else 0  # equivalent (1): terms that are not a list did not validate, so term 0's joint is _BAD  # pragma: no mutate
+    for i in range(n_terms):
+        joint = get(("disturbance", "terms", i, "joint"))
+        if isinstance(joint, int) and not isinstance(joint, bool) and joint >= n:
+            problems.append((("disturbance", "terms", i, "joint"), joint,
+                             f"a joint index in 0..{n - 1} ({model} has {n} joints)"))  # fmt: skip
     return problems
 
 

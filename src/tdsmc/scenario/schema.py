@@ -29,12 +29,12 @@ from .cross import (
     _cross_problems,
     _get_path,
     _given,
+    _joint_count_problems,
     _load_problem,
 )
 from .errors import ScenarioError, _Expect, _Problems, _show
 from .fields import (
     _INT64_MAX,
-    PER_JOINT_FIELDS,
     ROBOT_N_DOF,
     _int,
     _Model,
@@ -163,23 +163,9 @@ class Scenario(_Model):
             n = robot.n_dof
             missing = missing_limits(self.robot.display_name, self.limits, robot)
             problems.extend(missing)
-            for sec, key in PER_JOINT_FIELDS:
-                if missing and (sec, key) == ("limits", "tau_max"):
-                    continue
-                v = getattr(getattr(self, sec), key)
-                if isinstance(v, tuple) and len(v) != n:
-                    problems.append(
-                        ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
-                    )
-            for i, term in enumerate(self.disturbance.terms):
-                if term.joint >= n:
-                    problems.append(
-                        (
-                            ("disturbance", "terms", i, "joint"),
-                            term.joint,
-                            f"a joint index in 0..{n - 1} ({model} has {n} joints)",
-                        )
-                    )
+            problems.extend(_joint_count_problems(
+                lambda path, whole=True: _get_path(self, path), n, model,
+                lambda sec, key: not (missing and (sec, key) == ("limits", "tau_max"))))  # fmt: skip
         if (self.reference is None) == (self.joint_reference is None):
             problems.append(
                 (
@@ -274,20 +260,9 @@ class Scenario(_Model):
                 get(("limits",), False), _Bad
             ):
                 problems.extend(missing_limits(model, LimitsSection(), robot))
-            for sec, key in PER_JOINT_FIELDS:
-                if not _given(merged.get(sec), key):
-                    continue  # absent: the robot's default, or the paper's (not judged)
-                v = get((sec, key))
-                if isinstance(v, (list, tuple)) and len(v) != n:
-                    problems.append(
-                        ((sec, key), v, f"a list of {n} numbers (one per joint of {model})")
-                    )
-            terms = get(("disturbance", "terms"), False)
-            for i in range(len(terms) if isinstance(terms, (list, tuple)) else 0):
-                joint = get(("disturbance", "terms", i, "joint"))
-                if isinstance(joint, int) and not isinstance(joint, bool) and joint >= n:
-                    problems.append((("disturbance", "terms", i, "joint"), joint,
-                                     f"a joint index in 0..{n - 1} ({model} has {n} joints)"))  # fmt: skip
+            # a field absent is the robot's default, or the paper's: not judged
+            problems.extend(_joint_count_problems(
+                get, n, model, lambda sec, key: _given(merged.get(sec), key)))  # fmt: skip
         raw_task = get(("joint_reference",))
         if isinstance(raw_task, Mapping):
             try:
